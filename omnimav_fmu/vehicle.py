@@ -163,6 +163,18 @@ class Vehicle:
         B = np.vstack((np.zeros((n, m)), sol[:, 2 * n:]))
         return A, B
 
+    def clamp_thrusts(self, u: ArrayLike) -> tuple[np.ndarray, int]:
+        """Inputs with negative thrusts set to 0 (a propeller pushes one way), and how many were.
+
+        The thrusts are f_1..f_N (Type 1) or f_1..f_{N-1}, u_Ns (Type 2); u_Nd and tau_a are
+        signed and left alone.
+        """
+        u = np.array(u, dtype=float)
+        thrusts = u[: self.config.n_links]
+        negative = thrusts < 0.0
+        thrusts[negative] = 0.0
+        return u, int(negative.sum())
+
     # ------------------------------------------------------------------ equilibria
     def hover_inputs(self) -> np.ndarray:
         """Hover inputs u_d: every thrust m_tot*g/N, u_Nd = tau_a = 0."""

@@ -1,0 +1,196 @@
+"""Dynamic-extension input/output feedback-linearising controller (paper section IV, DESIGN.md 5).
+
+With e = y_ref - y and the extended system's y'''' = b + D w, the law
+
+    w = D^-1 (y_ref'''' + k_3 e''' + k_2 e'' + k_1 e' + k_0 e - b)
+
+makes every pose error obey e'''' + k_3 e''' + k_2 e'' + k_1 e' + k_0 e = 0, whose
+characteristic polynomial (s - p_1)...(s - p_4) has the four poles the user chose. y', y'', y'''
+are computed from the controller's own model (its nominal parameters, independent of the plant's).
+
+Option 1 (servo): the ideal servo's reaction torque I_p (phi'' + tau_a) on the body makes y''
+depend on tau_a directly, so the extension is exact only for option 2. For option 1 the law
+treats tau_a like u_Nd (its own derivatives zero), which is exact when link N has no inertia
+(the paper's option-1 assumption); the tests measure what that costs.
+"""
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from .extension import advance_compensator, check_extendable, hover_compensator_state, input_coefficients
+from .params import VehicleParams
+from .vehicle import ArrayLike, Vehicle
+
+#: Default poles of each pose error's 4th-order dynamics [1/s]: real, so that each error decays
+#: without overshoot from rest (Sim 1 keeps its thrusts positive and |phi| < 90 deg), distinct,
+#: so pole placement is well conditioned, and with a slowest time constant of 1 s, so Sim 1
+#: settles (1e-4) well inside its 20 s. The gains they give equal python-control's ``place`` on
+#: the 4-integrator chain (:func:`design_gains`, checked by the tests).
+DEFAULT_POLES: tuple[float, float, float, float] = (-1.0, -1.5, -2.0, -2.5)
+
+#: Below this reciprocal condition number of the column-equilibrated D the controller reports a
+#: singular configuration (cos(theta_1) -> 0 or u_Ns -> 0) and falls back to a least-squares law.
+SINGULAR_RCOND = 1e-6
+
+
+def gains_from_poles(poles: Sequence[complex]) -> np.ndarray:
+    """Gains (k_0, k_1, k_2, k_3) of s^4 + k_3 s^3 + k_2 s^2 + k_1 s + k_0 = prod (s - p_i).
+
+    Parameters
+    ----------
+    poles
+        Four poles, finite, in the open left half-plane; complex ones in conjugate pairs.
+    """
+    poles = np.asarray(poles, dtype=complex)
+    if poles.shape != (4,):
+        raise ValueError(f"poles must be 4 numbers, got {poles.tolist()!r}")
+    if not np.all(np.isfinite(poles)):
+        raise ValueError(f"poles must be finite, got {poles.tolist()!r}")
+    if np.any(poles.real >= 0):
+        raise ValueError(f"poles must have negative real parts (stable error dynamics), got {poles.tolist()!r}")
+    coefficients = np.poly(poles)
+    if np.abs(coefficients.imag).max() > 1e-9 * np.abs(coefficients).max():
+        raise ValueError(f"complex poles must come in conjugate pairs, got {poles.tolist()!r}")
+    return coefficients.real[:0:-1].copy()
+
+
+def integrator_chain() -> tuple[np.ndarray, np.ndarray]:
+    """(A, B) of the 4-integrator chain of one error, state (e, e', e'', e''')."""
+    A = np.diag(np.ones(3), 1)
+    B = np.array([[0.0], [0.0], [0.0], [1.0]])
+    return A, B
+
+
+def design_gains(poles: Sequence[complex]) -> np.ndarray:
+    """Gains for ``poles`` by python-control's pole placement on the integrator chain."""
+    import control
+
+    A, B = integrator_chain()
+    return np.asarray(control.place(A, B, list(poles))).ravel()
+
+
+def lqr_poles(weights: Sequence[float], r: float = 1.0) -> np.ndarray:
+    """Closed-loop poles of the LQR design on the integrator chain (python-control).
+
+    Parameters
+    ----------
+    weights
+        Diagonal of the state weight Q for (e, e', e'', e''').
+    r
+        Input weight.
+    """
+    import control
+
+    A, B = integrator_chain()
+    _, _, poles = control.lqr(A, B, np.diag(weights), [[r]])
+    return np.asarray(poles)
+
+
+@dataclass(frozen=True)
+class ControllerOutput:
+    """One evaluation of the control law.
+
+    Attributes
+    ----------
+    u
+        Plant inputs (f_1, u_Ns, u_Nd | tau_a): the compensator's thrusts and the third new input.
+    w
+        New inputs (v_1, v_2, u_Nd | tau_a) of the extended system.
+    output_derivatives
+        (y', y'', y''') of the controller's model, shape (3, 3).
+    condition
+        Reciprocal condition number of the column-equilibrated decoupling matrix D
+        (1: perfectly conditioned, 0: singular).
+    singular
+        True when ``condition`` < SINGULAR_RCOND or D is not finite; w is then a bounded
+        least-squares solution and ``message`` says why.
+    message
+        Empty, or the reason for the singular flag.
+    """
+
+    u: np.ndarray
+    w: np.ndarray
+    output_derivatives: np.ndarray
+    condition: float
+    singular: bool
+    message: str
+
+
+class FeedbackLinearizingController:
+    """The paper's dynamic feedback linearising controller for Type 2, N = 2.
+
+    Parameters
+    ----------
+    params
+        The controller's nominal model (defaults: Table I, option 2). Perturbing the plant's
+        parameters and not these is the robustness study.
+    poles
+        Four poles of each error's dynamics; default :data:`DEFAULT_POLES`.
+    """
+
+    def __init__(self, params: VehicleParams | None = None, poles: Sequence[complex] | None = None) -> None:
+        self.vehicle = Vehicle(params)
+        check_extendable(self.vehicle)
+        self.poles = tuple(DEFAULT_POLES if poles is None else poles)
+        self.gains = gains_from_poles(self.poles)
+
+    @property
+    def params(self) -> VehicleParams:
+        """The controller's nominal model parameters."""
+        return self.vehicle.params
+
+    def initial_state(self) -> np.ndarray:
+        """Compensator state at hover of the nominal model: z = (m g/2, m g/2, 0, 0)."""
+        return hover_compensator_state(self.vehicle)
+
+    def evaluate(self, x: ArrayLike, z: ArrayLike, ref: np.ndarray) -> ControllerOutput:
+        """The control law at plant state ``x``, compensator state ``z`` and reference ``ref``.
+
+        Parameters
+        ----------
+        x
+            Plant state (q, q'), 10 numbers.
+        z
+            Compensator state (u_1, u_Ns, u_1', u_Ns').
+        ref
+            Reference pose and derivatives, shape (3, 5) (see :mod:`omnimav_fmu.reference`).
+        """
+        x = np.asarray(x, dtype=float)
+        z = np.asarray(z, dtype=float)
+        drift, coefficients = input_coefficients(self.vehicle, x, z)
+        D, b = coefficients[-1], drift[-1]
+        derivs = np.vstack((x[:3], drift[:3]))  # y, y', y'', y''' (rows), outputs as columns
+        errors = ref[:, :4] - derivs.T
+        target = ref[:, 4] + errors @ self.gains - b
+        condition, reason = self._conditioning(x, z, D)
+        if reason:
+            w, *_ = np.linalg.lstsq(np.nan_to_num(D), np.nan_to_num(target), rcond=SINGULAR_RCOND)
+        else:
+            w = np.linalg.solve(D, target)
+        u = np.array([z[0], z[1], w[2]])
+        return ControllerOutput(u, w, drift[:3].copy(), condition, bool(reason), reason)
+
+    def _conditioning(self, x: np.ndarray, z: np.ndarray, D: np.ndarray) -> tuple[float, str]:
+        """Reciprocal condition number of D with unit columns, and the reason if it is singular."""
+        if not np.all(np.isfinite(D)):
+            return 0.0, "decoupling matrix D is not finite"
+        norms = np.linalg.norm(D, axis=0)
+        if np.any(norms == 0.0):
+            return 0.0, f"decoupling matrix D has a zero column (u_Ns = {z[1]:.3g} N, cos(theta_1) = {math.cos(x[3]):.3g})"
+        s = np.linalg.svd(D / norms, compute_uv=False)
+        condition = float(s[-1] / s[0])
+        if condition < SINGULAR_RCOND:
+            return condition, (
+                f"decoupling matrix D is singular (1/cond = {condition:.3g}; u_Ns = {z[1]:.3g} N, "
+                f"cos(theta_1) = {math.cos(x[3]):.3g})"
+            )
+        return condition, ""
+
+    @staticmethod
+    def advance(z: ArrayLike, w: ArrayLike, h: float) -> np.ndarray:
+        """Compensator state after a step ``h`` with w held."""
+        return advance_compensator(z, w, h)
