@@ -1,0 +1,269 @@
+"""One running FMU: FMPy's :class:`fmpy.fmi2.FMU2Slave` with status checks and typed access by name."""
+from __future__ import annotations
+
+import logging
+import shutil
+import tempfile
+from collections.abc import Mapping, Sequence
+from ctypes import byref
+
+from fmpy import extract
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import (
+    FMU2Slave,
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+    fmi2Real,
+    fmi2True,
+    fmi2ValueReference,
+    fmi2Integer,
+    fmi2Boolean,
+)
+
+from .fmu_info import FmuInfo
+
+STATUS_LABELS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
+
+log = logging.getLogger("harness.master")
+fmu_log = logging.getLogger("harness.fmu")
+
+
+class FmuStatusError(RuntimeError):
+    """An FMU returned Discard, Error or Fatal.
+
+    Attributes
+    ----------
+    component, function, time, status
+        Which instance, which FMI call, at which simulation time, which status (2, 3 or 4).
+    """
+
+    def __init__(self, component: str, function: str, time: float, status: int, detail: str = "") -> None:
+        label = STATUS_LABELS[status] if 0 <= status < len(STATUS_LABELS) else f"status {status}"
+        message = f"FMU {component!r} returned {label} from {function} at t = {time:.6g} s"
+        if detail:
+            message += f": {detail}"
+        super().__init__(message)
+        self.component, self.function, self.time, self.status = component, function, time, status
+
+
+def status_label(status: int) -> str:
+    """``1`` -> ``"Warning"``."""
+    return STATUS_LABELS[status] if 0 <= status < len(STATUS_LABELS) else f"status {status}"
+
+
+class FmuInstance:
+    """An instantiated co-simulation FMU.
+
+    Parameters
+    ----------
+    name
+        Instance name (the component name in the system).
+    info
+        Its interface.
+    logging_on
+        Passed to ``fmi2Instantiate``; the FMU's messages go to the ``harness.fmu`` logger and the
+        last Warning/Error message is quoted when a call fails.
+
+    Notes
+    -----
+    Every FMI call goes through :meth:`_check`, which logs Warning and raises
+    :class:`FmuStatusError` on Discard, Error or Fatal. :meth:`free` is safe to call in any state.
+    """
+
+    def __init__(self, name: str, info: FmuInfo, logging_on: bool = True) -> None:
+        self.name = name
+        self.info = info
+        self.time = 0.0
+        self.last_message = ""
+        self._unzipdir = tempfile.mkdtemp(prefix=f"omnimav-{name}-")
+        extract(str(info.path), self._unzipdir)
+        md = info.model_description
+        self.fmu = FMU2Slave(
+            guid=md.guid,
+            unzipDirectory=self._unzipdir,
+            modelIdentifier=md.coSimulation.modelIdentifier,
+            instanceName=name,
+        )
+        self._callbacks = self._make_callbacks()
+        self._instantiated = False
+        self._initialised = False
+        try:
+            self.fmu.instantiate(callbacks=self._callbacks, loggingOn=logging_on)
+        except Exception as exc:
+            self.free()
+            raise FmuStatusError(name, "fmi2Instantiate", 0.0, 3, str(exc) or self.last_message) from exc
+        self._instantiated = True
+
+    # ------------------------------------------------------------------ logging
+    def _make_callbacks(self) -> fmi2CallbackFunctions:
+        from fmpy import calloc, free  # the C allocator FMPy itself hands to FMUs
+
+        def logger(env, instance_name, status, category, message) -> None:
+            text = message.decode("utf-8", "replace") if message else ""
+            cat = category.decode("utf-8", "replace") if category else ""
+            if status >= 1:
+                self.last_message = text
+            level = logging.DEBUG if status == 0 else logging.WARNING if status == 1 else logging.ERROR
+            fmu_log.log(level, "[%s] %s %s: %s", self.name, status_label(status), cat, text)
+
+        callbacks = fmi2CallbackFunctions()
+        callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+        callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        try:
+            from fmpy.logging import addLoggerProxy
+
+            addLoggerProxy(byref(callbacks))
+        except Exception:  # pragma: no cover - the proxy only formats printf arguments
+            pass
+        return callbacks
+
+    def _check(self, function: str, call) -> int:
+        """Run one FMI call; log a Warning, raise :class:`FmuStatusError` above it."""
+        try:
+            status = call()
+        except FMICallException as exc:
+            raise FmuStatusError(self.name, function, self.time, exc.status, self.last_message) from None
+        if status == 1:
+            log.warning("FMU %r returned Warning from %s at t = %.6g s%s", self.name, function, self.time,
+                        f": {self.last_message}" if self.last_message else "")
+        return status
+
+    # ------------------------------------------------------------------ life cycle
+    def setup(self, start_time: float, stop_time: float | None) -> None:
+        """``fmi2SetupExperiment`` (no tolerance)."""
+        self.time = start_time
+        self._check("fmi2SetupExperiment", lambda: self.fmu.setupExperiment(startTime=start_time, stopTime=stop_time))
+
+    def enter_initialization(self) -> None:
+        """``fmi2EnterInitializationMode``."""
+        self._check("fmi2EnterInitializationMode", self.fmu.enterInitializationMode)
+        self._initialised = True
+
+    def exit_initialization(self) -> None:
+        """``fmi2ExitInitializationMode``."""
+        self._check("fmi2ExitInitializationMode", self.fmu.exitInitializationMode)
+
+    def do_step(self, t: float, h: float) -> None:
+        """``fmi2DoStep(t, h)``; afterwards :attr:`time` is t + h."""
+        self.time = t
+        fmu = self.fmu
+        self._check("fmi2DoStep", lambda: fmu.fmi2DoStep(fmu.component, t, h, fmi2True))
+        self.time = t + h
+
+    def free(self) -> None:
+        """Terminate (if initialised), free the instance, unload the library, remove the unzip dir."""
+        try:
+            if self._instantiated:
+                if self._initialised:
+                    try:
+                        self.fmu.terminate()
+                    except Exception as exc:  # a failed FMU may refuse to terminate; free it anyway
+                        log.debug("terminate of %r failed: %s", self.name, exc)
+                try:
+                    self.fmu.freeInstance()
+                except Exception as exc:
+                    log.debug("freeInstance of %r failed: %s", self.name, exc)
+            else:
+                try:
+                    self.fmu.freeLibrary()
+                except Exception:
+                    pass
+        finally:
+            self._instantiated = self._initialised = False
+            shutil.rmtree(self._unzipdir, ignore_errors=True)
+
+    # ------------------------------------------------------------------ values by name
+    def set_values(self, values: Mapping[str, object]) -> None:
+        """Set variables by name, converting each value to the variable's type."""
+        for name, value in values.items():
+            v = self.info.variable(name)
+            vr = [v.valueReference]
+            kind = v.type
+            if kind == "Real":
+                self._check(f"fmi2SetReal({name})", lambda: self.fmu.setReal(vr, [float(value)]))
+            elif kind in ("Integer", "Enumeration"):
+                self._check(f"fmi2SetInteger({name})", lambda: self.fmu.setInteger(vr, [_to_int(name, value)]))
+            elif kind == "Boolean":
+                self._check(f"fmi2SetBoolean({name})", lambda: self.fmu.setBoolean(vr, [_to_bool(name, value)]))
+            elif kind == "String":
+                self._check(f"fmi2SetString({name})", lambda: self.fmu.setString(vr, [str(value)]))
+            else:
+                raise TypeError(f"{self.name}.{name}: cannot set a {kind}")
+
+    def get_values(self, names: Sequence[str]) -> list[object]:
+        """Read variables by name (one FMI call per variable; for the hot loop use :class:`Port`)."""
+        out = []
+        for name in names:
+            v = self.info.variable(name)
+            getter = {"Real": self.fmu.getReal, "Integer": self.fmu.getInteger, "Enumeration": self.fmu.getInteger,
+                      "Boolean": self.fmu.getBoolean, "String": self.fmu.getString}[v.type]
+            box: list = []
+            self._check(f"get({name})", lambda: box.extend(getter([v.valueReference])))
+            out.append(box[0])
+        return out
+
+    def port(self, names: Sequence[str]) -> "Port":
+        """A preallocated reader/writer of these variables (all of one kind: Real, Integer or Boolean)."""
+        return Port(self, names)
+
+
+class Port:
+    """Fast get/set of a fixed list of variables of one FMU (one FMI call for all of them)."""
+
+    _C = {"Real": (fmi2Real, "fmi2GetReal", "fmi2SetReal"),
+          "Integer": (fmi2Integer, "fmi2GetInteger", "fmi2SetInteger"),
+          "Enumeration": (fmi2Integer, "fmi2GetInteger", "fmi2SetInteger"),
+          "Boolean": (fmi2Boolean, "fmi2GetBoolean", "fmi2SetBoolean")}
+
+    def __init__(self, instance: FmuInstance, names: Sequence[str]) -> None:
+        kinds = {instance.info.variable(n).type for n in names}
+        kinds = {"Integer" if k == "Enumeration" else k for k in kinds}
+        if len(kinds) != 1 or next(iter(kinds)) not in self._C:
+            raise TypeError(f"{instance.name}: a port needs variables of one of {list(self._C)}, got {kinds}")
+        self.kind = next(iter(kinds))
+        ctype, get_name, set_name = self._C[self.kind]
+        self.instance = instance
+        self.names = list(names)
+        n = len(self.names)
+        self.n = n
+        self._vr = (fmi2ValueReference * n)(*[instance.info.variable(x).valueReference for x in self.names])
+        self._buf = (ctype * n)()
+        self._get = getattr(instance.fmu, get_name)
+        self._set = getattr(instance.fmu, set_name)
+        self._get_label, self._set_label = get_name, set_name
+
+    def read(self) -> list:
+        """Current values (floats for Real, ints for Integer/Boolean)."""
+        inst = self.instance
+        inst._check(self._get_label, lambda: self._get(inst.fmu.component, self._vr, self.n, self._buf))
+        return self._buf[:]
+
+    def write(self, values: Sequence) -> None:
+        """Set the values, in the order of :attr:`names`."""
+        inst = self.instance
+        buf = self._buf
+        for i, value in enumerate(values):
+            buf[i] = value
+        inst._check(self._set_label, lambda: self._set(inst.fmu.component, self._vr, self.n, buf))
+
+
+def _to_int(name: str, value: object) -> int:
+    if isinstance(value, str):
+        value = float(value)
+    if isinstance(value, float) and not value.is_integer():
+        raise ValueError(f"{name} is an Integer, got {value!r}")
+    return int(value)
+
+
+def _to_bool(name: str, value: object) -> int:
+    if isinstance(value, str):
+        low = value.strip().lower()
+        if low in ("true", "1"):
+            return 1
+        if low in ("false", "0"):
+            return 0
+        raise ValueError(f"{name} is a Boolean, got {value!r}")
+    return 1 if value else 0

@@ -1,0 +1,96 @@
+"""Options of one co-simulation run (one dataclass instead of twenty keyword arguments)."""
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+
+#: Master algorithms :func:`harness.master.run` knows.
+METHODS: tuple[str, ...] = ("gauss-seidel", "jacobi")
+
+ParameterValue = float | int | bool | str
+
+
+@dataclass(frozen=True)
+class RunOptions:
+    """How to run a system of FMUs.
+
+    Parameters
+    ----------
+    stop_time
+        End of the run [s].
+    step_size
+        Fixed communication step h [s].
+    start_time
+        Start of the run [s].
+    method
+        ``"gauss-seidel"``: at every communication point the outputs are read and the inputs set
+        in the order of the connection graph and the FMUs' declared output dependencies, so an
+        algebraic output (e.g. the controller's ``u_Nd``) sees the inputs of the same instant;
+        then every FMU steps. ``"jacobi"``: every output is read, then every input set, then every
+        FMU steps (an algebraic output is read before its inputs change: one step of delay).
+    output_interval
+        Recording interval [s], a whole multiple of ``step_size``; ``None``: every step.
+    parameter_set
+        Name of one of the system's parameter sets (e.g. a scenario of the SSP) to apply.
+    parameters
+        Start values and parameters ``{"component.variable": value}`` applied after the system's
+        own parameter set (so they win).
+    result_file
+        If given, the recorded results are written there as CSV when the run ends, also when it
+        fails (the rows recorded so far).
+    progress
+        Show a tqdm progress bar.
+    logging_on
+        Ask the FMUs to log (FMU messages go to the ``harness.fmu`` logger).
+    """
+
+    stop_time: float = 20.0
+    step_size: float = 1e-3
+    start_time: float = 0.0
+    method: str = "gauss-seidel"
+    output_interval: float | None = None
+    parameter_set: str | None = None
+    parameters: Mapping[str, ParameterValue] = field(default_factory=dict)
+    result_file: Path | None = None
+    progress: bool = False
+    logging_on: bool = True
+
+    def __post_init__(self) -> None:
+        if self.method not in METHODS:
+            raise ValueError(f"method must be one of {', '.join(METHODS)}, got {self.method!r}")
+        for name in ("stop_time", "step_size", "start_time"):
+            if not math.isfinite(getattr(self, name)):
+                raise ValueError(f"{name} must be finite, got {getattr(self, name)!r}")
+        if self.step_size <= 0:
+            raise ValueError(f"step_size must be > 0, got {self.step_size!r}")
+        if self.stop_time <= self.start_time:
+            raise ValueError(f"stop_time ({self.stop_time}) must be after start_time ({self.start_time})")
+        if self.output_interval is not None:
+            ratio = self.output_interval / self.step_size
+            if self.output_interval <= 0 or abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio):
+                raise ValueError(
+                    f"output_interval ({self.output_interval}) must be a positive whole multiple "
+                    f"of step_size ({self.step_size})"
+                )
+
+    @property
+    def n_steps(self) -> int:
+        """Number of communication steps; the last one ends exactly at stop_time (it is shorter
+        than h when (stop - start) / h is not a whole number)."""
+        n = (self.stop_time - self.start_time) / self.step_size
+        return max(1, math.ceil(n - 1e-9))
+
+    @property
+    def record_every(self) -> int:
+        """Record every this many steps."""
+        if self.output_interval is None:
+            return 1
+        return max(1, int(round(self.output_interval / self.step_size)))
+
+    def time(self, k: int) -> float:
+        """Communication point k: start + k*h (no accumulated rounding), stop_time for the last."""
+        if k >= self.n_steps:
+            return self.stop_time
+        return self.start_time + k * self.step_size

@@ -1,0 +1,91 @@
+"""Results of a run: the recorded time series, how the run ended, CSV in and out."""
+from __future__ import annotations
+
+import csv
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+
+@dataclass
+class Result:
+    """Recorded values of one co-simulation run.
+
+    Attributes
+    ----------
+    columns
+        ``component.variable`` of every recorded variable, in column order.
+    time
+        Recording times, shape (K,).
+    values
+        Recorded values, shape (K, len(columns)).
+    ok
+        False if an FMU failed (then ``message`` says which, when and with what status, and the
+        rows recorded up to the failure are kept).
+    message
+        Empty, or why the run stopped.
+    wall_time
+        Wall-clock seconds from instantiation to freeing.
+    method, step_size
+        Master algorithm and communication step.
+    """
+
+    columns: list[str]
+    time: np.ndarray
+    values: np.ndarray
+    ok: bool = True
+    message: str = ""
+    wall_time: float = 0.0
+    method: str = ""
+    step_size: float = 0.0
+    info: dict = field(default_factory=dict)
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        """Column by ``component.variable`` name, or ``"time"``."""
+        if name == "time":
+            return self.time
+        try:
+            return self.values[:, self.columns.index(name)]
+        except ValueError:
+            raise KeyError(f"no recorded variable {name!r}") from None
+
+    def __contains__(self, name: str) -> bool:
+        return name == "time" or name in self.columns
+
+    @property
+    def final_time(self) -> float:
+        """Last recorded time (the stop time for a run that finished)."""
+        return float(self.time[-1]) if len(self.time) else float("nan")
+
+    @property
+    def simulated_time(self) -> float:
+        """Recorded span, last minus first time [s]."""
+        return float(self.time[-1] - self.time[0]) if len(self.time) > 1 else 0.0
+
+    @property
+    def real_time_factor(self) -> float:
+        """Simulated seconds per wall-clock second."""
+        return self.simulated_time / self.wall_time if self.wall_time > 0 else float("inf")
+
+    def to_csv(self, path: str | Path) -> Path:
+        """Write ``time`` then one column per variable, full double precision."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with path.open("w", newline="") as f:
+            writer = csv.writer(f)
+            writer.writerow(["time", *self.columns])
+            for t, row in zip(self.time, self.values):
+                writer.writerow([repr(float(t)), *(repr(float(v)) for v in row)])
+        return path
+
+
+def read_csv(path: str | Path) -> Result:
+    """Read a file written by :meth:`Result.to_csv` (``ok``/``message`` are not stored)."""
+    with Path(path).open(newline="") as f:
+        rows = list(csv.reader(f))
+    header, body = rows[0], rows[1:]
+    if not header or header[0] != "time":
+        raise ValueError(f"{path}: first column must be 'time', got {header[:1]}")
+    data = np.array(body, dtype=float).reshape(len(body), len(header))
+    return Result(header[1:], data[:, 0], data[:, 1:])
