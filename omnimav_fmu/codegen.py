@@ -46,7 +46,7 @@ KERNEL_ARGUMENTS: dict[str, tuple[str, ...]] = {
 def source_hash() -> str:
     """Hash of the sources that determine the generated code."""
     digest = hashlib.sha256()
-    for name in ("derivation.py", "codegen.py", "config.py"):
+    for name in ("derivation.py", "codegen.py", "config.py", "cbackend.py", "csource.c.in"):
         digest.update((_PACKAGE_DIR / name).read_bytes())
     return digest.hexdigest()[:12]
 
@@ -97,8 +97,8 @@ def kernel_expressions(config: ModelConfig) -> dict[str, list]:
     }
 
 
-def generate_source(config: ModelConfig) -> str:
-    """Python source of the kernel module of ``config``."""
+def generate_source(config: ModelConfig, expressions: dict[str, list] | None = None) -> str:
+    """Python source of the kernel module of ``config`` (from ``expressions`` if given)."""
     import sympy as sp
     from sympy.printing.pycode import PythonCodePrinter
 
@@ -113,7 +113,8 @@ def generate_source(config: ModelConfig) -> str:
         f"N_U = {config.n_u}",
         f"N_P = {config.n_p}",
     ]
-    for name, exprs in kernel_expressions(config).items():
+    expressions = kernel_expressions(config) if expressions is None else expressions
+    for name, exprs in expressions.items():
         args = KERNEL_ARGUMENTS[name]
         lines += ["", "", f"def {name}({', '.join(args)}):"]
         for arg in args:
@@ -133,31 +134,47 @@ def _import_file(path: Path, name: str) -> ModuleType:
     return module
 
 
-def write_kernels(config: ModelConfig, directory: Path) -> Path:
-    """Generate the kernel module of ``config`` into ``directory`` atomically; return its path."""
-    directory.mkdir(parents=True, exist_ok=True)
-    target = directory / kernel_filename(config)
-    fd, tmp = tempfile.mkstemp(dir=directory, suffix=".tmp")
+def _write_atomically(path: Path, text: str) -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
     with os.fdopen(fd, "w") as handle:
-        handle.write(generate_source(config))
-    os.replace(tmp, target)
+        handle.write(text)
+    os.replace(tmp, path)
+
+
+def write_kernels(config: ModelConfig, directory: Path) -> Path:
+    """Generate the kernels of ``config`` into ``directory``; return the Python module's path.
+
+    Writes the Python module and the C source from one derivation, and compiles the C source
+    to a shared library next to them where a C compiler is available
+    (:mod:`omnimav_fmu.cbackend`).
+    """
+    from .cbackend import compile_library, generate_c_source
+
+    directory.mkdir(parents=True, exist_ok=True)
+    expressions = kernel_expressions(config)
+    target = directory / kernel_filename(config)
+    _write_atomically(target, generate_source(config, expressions))
+    c_path = target.with_suffix(".c")
+    _write_atomically(c_path, generate_c_source(config, expressions))
+    compile_library(c_path)
     return target
 
 
 _LOADED: dict[ModelConfig, ModuleType] = {}
 
 
-def load_kernels(config: ModelConfig) -> ModuleType:
-    """Return the kernel module of ``config``, generating and caching it if needed."""
-    if config in _LOADED:
-        return _LOADED[config]
+def kernel_path(config: ModelConfig) -> Path:
+    """Path of the Python kernel module of ``config``, generating and caching it if needed."""
     filename = kernel_filename(config)
     for directory in (BUNDLED_DIR, cache_dir()):
         path = directory / filename
         if path.is_file():
-            break
-    else:
-        path = write_kernels(config, cache_dir())
-    module = _import_file(path, f"{__package__}._kernels_{config.key}")
-    _LOADED[config] = module
-    return module
+            return path
+    return write_kernels(config, cache_dir())
+
+
+def load_kernels(config: ModelConfig) -> ModuleType:
+    """Return the Python kernel module of ``config``, generating and caching it if needed."""
+    if config not in _LOADED:
+        _LOADED[config] = _import_file(kernel_path(config), f"{__package__}._kernels_{config.key}")
+    return _LOADED[config]

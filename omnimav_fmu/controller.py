@@ -32,9 +32,10 @@ from .vehicle import ArrayLike, Vehicle
 #: the 4-integrator chain (:func:`design_gains`, checked by the tests).
 DEFAULT_POLES: tuple[float, float, float, float] = (-1.0, -1.5, -2.0, -2.5)
 
-#: Below this reciprocal condition number of the column-equilibrated D the controller reports a
-#: singular configuration (cos(theta_1) -> 0 or u_Ns -> 0) and falls back to a least-squares law.
-SINGULAR_RCOND = 1e-6
+#: Below this reciprocal condition number (1-norm, D with unit columns) the controller reports a
+#: singular configuration (cos(theta_1) -> 0 or u_Ns -> 0) and falls back to a bounded
+#: regularised least-squares law (:func:`regularised_solve`).
+SINGULAR_RCOND = 1e-3
 
 
 def gains_from_poles(poles: Sequence[complex]) -> np.ndarray:
@@ -161,36 +162,49 @@ class FeedbackLinearizingController:
         """
         x = np.asarray(x, dtype=float)
         z = np.asarray(z, dtype=float)
-        drift, coefficients = input_coefficients(self.vehicle, x, z)
-        D, b = coefficients[-1], drift[-1]
-        derivs = np.vstack((x[:3], drift[:3]))  # y, y', y'', y''' (rows), outputs as columns
+        drift, D = self.extended_coefficients(x, z)
+        derivs = np.vstack((x[:3], drift[:3]))  # y and its derivatives 1..3 (rows), outputs as columns
         errors = ref[:, :4] - derivs.T
-        target = ref[:, 4] + errors @ self.gains - b
-        condition, reason = self._conditioning(x, z, D)
-        if reason:
-            w, *_ = np.linalg.lstsq(np.nan_to_num(D), np.nan_to_num(target), rcond=SINGULAR_RCOND)
-        else:
-            w = np.linalg.solve(D, target)
+        target = ref[:, 4] + errors @ self.gains - drift[3]
+        condition, reason = conditioning(x, z, D)
+        w = regularised_solve(D, target) if reason else np.linalg.solve(D, target)
         u = np.array([z[0], z[1], w[2]])
         return ControllerOutput(u, w, drift[:3].copy(), condition, bool(reason), reason)
 
-    def _conditioning(self, x: np.ndarray, z: np.ndarray, D: np.ndarray) -> tuple[float, str]:
-        """Reciprocal condition number of D with unit columns, and the reason if it is singular."""
-        if not np.all(np.isfinite(D)):
-            return 0.0, "decoupling matrix D is not finite"
-        norms = np.linalg.norm(D, axis=0)
-        if np.any(norms == 0.0):
-            return 0.0, f"decoupling matrix D has a zero column (u_Ns = {z[1]:.3g} N, cos(theta_1) = {math.cos(x[3]):.3g})"
-        s = np.linalg.svd(D / norms, compute_uv=False)
-        condition = float(s[-1] / s[0])
-        if condition < SINGULAR_RCOND:
-            return condition, (
-                f"decoupling matrix D is singular (1/cond = {condition:.3g}; u_Ns = {z[1]:.3g} N, "
-                f"cos(theta_1) = {math.cos(x[3]):.3g})"
-            )
-        return condition, ""
+    def extended_coefficients(self, x: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Drift y^(1..4) at w = 0, shape (4, 3), and the decoupling matrix D, (3, 3)."""
+        if self.vehicle.compiled is not None:
+            return self.vehicle.compiled.extended_coefficients(x, z)
+        drift, coefficients = input_coefficients(self.vehicle, x, z)
+        return drift, coefficients[-1]
 
     @staticmethod
     def advance(z: ArrayLike, w: ArrayLike, h: float) -> np.ndarray:
         """Compensator state after a step ``h`` with w held."""
         return advance_compensator(z, w, h)
+
+
+def conditioning(x: np.ndarray, z: np.ndarray, D: np.ndarray) -> tuple[float, str]:
+    """Reciprocal 1-norm condition number of D with unit columns, and why it is singular (or "")."""
+    if not np.all(np.isfinite(D)):
+        return 0.0, "decoupling matrix D is not finite"
+    where = f"u_Ns = {z[1]:.3g} N, cos(theta_1) = {math.cos(x[3]):.3g}"
+    norms = np.linalg.norm(D, axis=0)
+    if np.any(norms == 0.0):
+        return 0.0, f"decoupling matrix D has a zero column ({where})"
+    Dn = D / norms
+    try:
+        condition = float(1.0 / (np.linalg.norm(Dn, 1) * np.linalg.norm(np.linalg.inv(Dn), 1)))
+    except np.linalg.LinAlgError:
+        condition = 0.0
+    if not condition >= SINGULAR_RCOND:
+        return condition, f"decoupling matrix D is singular (1/cond = {condition:.3g}; {where})"
+    return condition, ""
+
+
+def regularised_solve(D: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """Bounded least squares (D^T D + eps I) w = D^T target, eps = SINGULAR_RCOND * |D|_F^2."""
+    D = np.nan_to_num(D, nan=0.0, posinf=0.0, neginf=0.0)
+    target = np.nan_to_num(target, nan=0.0, posinf=0.0, neginf=0.0)
+    eps = SINGULAR_RCOND * max(float(np.sum(D * D)), 1.0)
+    return np.linalg.solve(D.T @ D + eps * np.eye(3), D.T @ target)

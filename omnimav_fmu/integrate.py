@@ -39,6 +39,13 @@ def advance(vehicle: Vehicle, x: ArrayLike, u: ArrayLike, d: ArrayLike, h: float
         Longest RK4 sub-step [s].
     """
     n = substeps(h, max_step)
+    if vehicle.compiled is not None:
+        return vehicle.compiled.advance(x, u, d, h, n)
+    return python_advance(vehicle, x, u, d, h, n)
+
+
+def python_advance(vehicle: Vehicle, x: ArrayLike, u: ArrayLike, d: ArrayLike, h: float, n: int) -> np.ndarray:
+    """:func:`advance` with ``n`` sub-steps on the pure-Python path (the reference for the C one)."""
     dt = h / n
     f = vehicle.state_derivative
     x = np.array(x, dtype=float)

@@ -10,6 +10,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from .cbackend import load_compiled
 from .codegen import load_kernels
 from .config import ModelConfig
 from .params import VehicleParams
@@ -38,6 +39,7 @@ class Vehicle:
         self.n_q = self.config.n_q
         self.n_u = self.config.n_u
         self._p = tuple(self.params.vector())
+        self.compiled = load_compiled(self.config, self.params.vector())
         last = self.n_q - 1
         self._free = np.array([i for i in range(self.n_q) if not (self.config.servo and i == last)])
         self._prescribed = last if self.config.servo else None
@@ -90,6 +92,12 @@ class Vehicle:
         d
             Pose acceleration disturbance (d_x, d_y, d_phi) of paper section V-B.
         """
+        if self.compiled is not None:
+            return self.compiled.accelerations(q, qd, u, d)
+        return self.python_accelerations(q, qd, u, d)
+
+    def python_accelerations(self, q: ArrayLike, qd: ArrayLike, u: ArrayLike, d: ArrayLike = (0.0, 0.0, 0.0)) -> np.ndarray:
+        """:meth:`accelerations` on the pure-Python path (the reference for the compiled one)."""
         M = self.mass_matrix(q)
         r = np.array(self.kernels.rhs(q, qd, u, self._p))
         qdd = self._solve(M, r, u[-1])
@@ -125,6 +133,14 @@ class Vehicle:
         derivatives. For the servo option theta_N's derivatives are the input's: tau_a, tau_a',
         tau_a''. No disturbance (the controller's model has none).
         """
+        if self.compiled is not None:
+            return self.compiled.derivative_jets(q, qd, u, ud, udd)
+        return self.python_derivative_jets(q, qd, u, ud, udd)
+
+    def python_derivative_jets(
+        self, q: ArrayLike, qd: ArrayLike, u: ArrayLike, ud: ArrayLike, udd: ArrayLike
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`derivative_jets` on the pure-Python path (the reference for the compiled one)."""
         n, p = self.n_q, self._p
         M = self.mass_matrix(q)
         qdd = self._solve(M, np.array(self.kernels.rhs(q, qd, u, p)), u[-1])
