@@ -1,0 +1,158 @@
+"""Controller slave: the library's dynamic feedback-linearising controller (Type 2, N = 2).
+
+Exchange semantics (fmu_src/README.md): at ``doStep(t, h)`` the controller uses its inputs as
+set (plant state and reference at t), computes w = (v_1, v_2, u_Nd | tau_a) and advances its
+compensator state z = (u_1, u_Ns, u_1', u_Ns') over h with w held. ``f[1] = z_1`` and
+``u_Ns = z_2`` are state outputs (no input dependency); the third output (u_Nd or tau_a),
+``condition`` and ``singular`` are algebraic: computed from the inputs currently set and the
+current z, whenever an input changes.
+"""
+from __future__ import annotations
+
+from functools import lru_cache
+from typing import Any, ClassVar
+
+import numpy as np
+
+from .library import (
+    DEFAULT_POLES, DESCRIPTIONS, SCALAR_PARAMETERS, UNITS, FeedbackLinearizingController, ModelConfig,
+    VehicleParams,
+)
+from .plant import plant_variables, start_parameter, state_names
+from .runtime import ALL_PARAMETERS, TableSlave, Var
+
+_AXES = (("x", "m", "Horizontal position"), ("y", "m", "Vertical position"), ("phi", "rad", "Body angle"))
+_ORDER = ("", "first", "second", "third", "fourth")
+
+
+def reference_names() -> tuple[str, ...]:
+    """Reference signal names: x_ref, x_ref_d1 .. x_ref_d4, then y, then phi."""
+    return tuple(f"{axis}_ref" + (f"_d{k}" if k else "") for axis, _, _ in _AXES for k in range(5))
+
+
+def reference_signals() -> tuple[tuple[str, str, str], ...]:
+    """(name, unit, description) of every reference signal (shared with the Reference FMU)."""
+    signals = []
+    for axis, unit, text in _AXES:
+        for k in range(5):
+            name = f"{axis}_ref" + (f"_d{k}" if k else "")
+            unit_k = unit if k == 0 else f"{unit}/s" + (str(k) if k > 1 else "")
+            what = f"{text} reference" if k == 0 else f"{_ORDER[k].capitalize()} time derivative of the {text.lower()} reference"
+            signals.append((name, unit_k, what))
+    return tuple(signals)
+
+
+@lru_cache(maxsize=None)
+def controller_variables(option: int) -> tuple[Var, ...]:
+    """Variable table of the controller FMU for plant option ``option`` (DESIGN.md section 6)."""
+    config = ModelConfig(2, 2, option)
+    defaults = VehicleParams(2, 2, option)
+    plant = {v.name: v for v in plant_variables(config)}
+    table = [Var(name, "parameter", f"Controller's nominal model: {DESCRIPTIONS[name][0].lower()}{DESCRIPTIONS[name][1:]}",
+                 getattr(defaults, name), UNITS[name]) for name in SCALAR_PARAMETERS]
+    table += [Var(f"pole[{i}]", "parameter", f"Pole {i} of each pose error's 4th-order dynamics (real, < 0)",
+                  float(p), "1/s") for i, p in enumerate(DEFAULT_POLES, start=1)]
+    states = state_names(config)
+    for name in states:
+        table.append(Var(name, "input", f"Plant output {name}: {plant[name].description[0].lower()}"
+                         f"{plant[name].description[1:]}", plant[start_parameter(name)].start, plant[name].unit))
+    refs = reference_signals()
+    for name, unit, text in refs:
+        table.append(Var(name, "input", text, 0.0, unit))
+    all_inputs = (*states, *(r[0] for r in refs))
+    inputs = config.input_names()
+    hover = ("m_b", "m_p", "g")
+    table += [
+        Var(inputs[0], "output", "Thrust command of propeller 1: compensator state z_1", unit="N", initial_from=hover),
+        Var(inputs[1], "output", "Thrust command of link 2's module: compensator state z_2", unit="N", initial_from=hover),
+    ]
+    if option == 2:
+        table.append(Var("u_Nd", "output", "Rotor thrust difference command of link 2 (algebraic: from the inputs now)",
+                         unit="N", depends_on=all_inputs, initial_from=ALL_PARAMETERS))
+    else:
+        table.append(Var("tau_a", "output", "Servo acceleration command of joint 2 (algebraic: from the inputs now)",
+                         unit="rad/s2", depends_on=all_inputs, initial_from=ALL_PARAMETERS))
+    table += [
+        Var("condition", "output", "Reciprocal condition number of the column-scaled decoupling matrix D "
+            "(1 well conditioned, 0 singular)", depends_on=states, initial_from=ALL_PARAMETERS),
+        Var("singular", "output", "True when D is (numerically) singular: cos(theta_1) -> 0 or u_Ns -> 0; the "
+            "controller then applies a bounded least-squares law and logs a warning", False, type="Boolean",
+            depends_on=states, initial_from=ALL_PARAMETERS),
+    ]
+    return tuple(table)
+
+
+class ControllerSlave(TableSlave):
+    """Controller FMU for the plant option OPTION set by the slave script."""
+
+    OPTION: ClassVar[int] = 2
+
+    @classmethod
+    def variables(cls) -> tuple[Var, ...]:
+        return controller_variables(cls.OPTION)
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        config = ModelConfig(2, 2, self.OPTION)
+        self.state_names = state_names(config)
+        self.reference_names = reference_names()
+        self.output_names = config.input_names()
+        self.controller: FeedbackLinearizingController | None = None
+        self.z: np.ndarray | None = None
+        self.cached = None
+        self.was_singular = False
+
+    def _build(self) -> FeedbackLinearizingController:
+        params = VehicleParams(2, 2, self.OPTION, **{n: self.values[n] for n in SCALAR_PARAMETERS})
+        return FeedbackLinearizingController(params, [self.values[f"pole[{i}]"] for i in range(1, 5)])
+
+    def initialize(self) -> None:
+        self.controller = self._build()
+        self.z = self.controller.initial_state()
+        self.cached = None
+
+    def changed(self, name: str) -> None:
+        self.cached = None
+
+    def evaluation(self):
+        """The control law at the inputs now set and the current z (cached until either changes)."""
+        if self.cached is None:
+            controller = self.controller if self.controller is not None else self._build()
+            z = self.z if self.z is not None else controller.initial_state()
+            x = np.array([self.values[n] for n in self.state_names])
+            ref = np.array([self.values[n] for n in self.reference_names]).reshape(3, 5)
+            self.cached = controller.evaluate(x, z, ref)
+        return self.cached
+
+    def output(self, name: str) -> Any:
+        if name in self.output_names[:2]:
+            z = self.z if self.z is not None else self._build().initial_state()
+            return z[self.output_names.index(name)]
+        out = self.evaluation()
+        if name == "condition":
+            return out.condition
+        if name == "singular":
+            return out.singular
+        return out.u[2]
+
+    def step(self, t: float, h: float) -> bool:
+        out = self.evaluation()
+        if out.singular and not self.was_singular:
+            self.warning(f"singular configuration at t = {t!r} s: {out.message}")
+        self.was_singular = out.singular
+        if not np.all(np.isfinite(out.w)):
+            self.error(f"control law gave non-finite w = {out.w.tolist()} at t = {t!r} s")
+            return False
+        self.z = self.controller.advance(self.z, out.w, h)
+        self.cached = None
+        return True
+
+    def internal_state(self) -> dict[str, Any]:
+        return {"z": None if self.z is None else [float(v) for v in self.z], "was_singular": self.was_singular}
+
+    def restore_internal_state(self, state: dict[str, Any]) -> None:
+        if self.initialized and self.controller is None:
+            self.controller = self._build()
+        self.z = None if state["z"] is None else np.array(state["z"], dtype=float)
+        self.was_singular = bool(state["was_singular"])
+        self.cached = None

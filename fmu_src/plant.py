@@ -1,0 +1,182 @@
+"""Plant slave: the vehicle of one configuration, advanced by the library's fixed-order RK4.
+
+Outputs are the state (q, q') and depend on no input. At ``doStep(t, h)`` the inputs as set
+are held over [t, t + h] (negative thrusts clamped at 0, counted in ``clamp_count``) and the
+state is advanced by :func:`omnimav_fmu.integrate.advance` with ``ceil(h / max_step)`` equal
+RK4 sub-steps, the same function the in-process loops call.
+"""
+from __future__ import annotations
+
+import math
+from functools import lru_cache
+from typing import Any, ClassVar
+
+import numpy as np
+
+from .library import DESCRIPTIONS, SCALAR_PARAMETERS, UNITS, ModelConfig, Vehicle, VehicleParams, advance
+from .runtime import TableSlave, Var
+
+#: Default longest RK4 sub-step [s] (error vs sub-step: fmu_src/README.md).
+DEFAULT_MAX_STEP = 1e-3
+
+_VELOCITY = {"x": "vx", "y": "vy", "phi": "omega"}
+
+
+def velocity_names(config: ModelConfig) -> tuple[str, ...]:
+    """Velocity output names (vx, vy, omega, theta_dot[1..N])."""
+    return tuple(_VELOCITY.get(n, n.replace("theta[", "theta_dot[")) for n in config.coordinate_names())
+
+
+def state_names(config: ModelConfig) -> tuple[str, ...]:
+    """Plant output names in state order x = (q, q')."""
+    return (*config.coordinate_names(), *velocity_names(config))
+
+
+def start_parameter(name: str) -> str:
+    """Initial-state parameter of an output: ``x`` -> ``x0``, ``theta[1]`` -> ``theta0[1]``."""
+    if "[" in name:
+        base, index = name.split("[")
+        return f"{base}0[{index}"
+    return f"{name}0"
+
+
+def _input_description(name: str, config: ModelConfig) -> tuple[str, str]:
+    if name.startswith("f["):
+        return f"Thrust of propeller {name[2:-1]} (negative commands are clamped at 0)", "N"
+    if name == "u_Ns":
+        return ("Thrust of link N's coupled-rotor module, the sum of its two rotors (negative commands are clamped at 0)"
+                if config.option == 2 else "Thrust of link N's propeller (negative commands are clamped at 0)"), "N"
+    if name == "u_Nd":
+        return "Thrust difference of link N's two rotors, giving the torque a11*u_Nd on link N", "N"
+    return "Commanded acceleration of the servo joint N (ideal servo: theta_N'' = tau_a)", "rad/s2"
+
+
+_STATE_TEXT = {
+    "x": ("Horizontal position of the body's centre of mass", "m"),
+    "y": ("Vertical position of the body's centre of mass (y up)", "m"),
+    "phi": ("Body angle, counter-clockwise", "rad"),
+    "vx": ("Horizontal velocity of the body's centre of mass", "m/s"),
+    "vy": ("Vertical velocity of the body's centre of mass", "m/s"),
+    "omega": ("Body angular velocity", "rad/s"),
+}
+
+
+def _state_text(name: str) -> tuple[str, str]:
+    if name in _STATE_TEXT:
+        return _STATE_TEXT[name]
+    index = name[name.index("[") + 1:-1]
+    if name.startswith("theta_dot["):
+        return f"Angular velocity of joint {index} relative to the body", "rad/s"
+    return f"Angle of joint {index} relative to the body, counter-clockwise", "rad"
+
+
+@lru_cache(maxsize=None)
+def plant_variables(config: ModelConfig) -> tuple[Var, ...]:
+    """Variable table of the plant FMU of ``config`` (DESIGN.md section 6)."""
+    defaults = VehicleParams(config.vehicle_type, config.n_links, config.option)
+    vehicle_start = Vehicle(defaults).hover_inputs()
+    table: list[Var] = []
+    for name in SCALAR_PARAMETERS:
+        table.append(Var(name, "parameter", DESCRIPTIONS[name], getattr(defaults, name), UNITS[name]))
+    table.append(Var("max_step", "parameter", "Longest internal RK4 sub-step; a communication step h is split "
+                     "into ceil(h/max_step) equal sub-steps", DEFAULT_MAX_STEP, "s"))
+    q0, _, _ = Vehicle(defaults).equilibrium(0.0, 0.0, 0.0)
+    for name, value in zip(state_names(config), [*q0, *np.zeros(config.n_q)]):
+        text, unit = _state_text(name)
+        table.append(Var(start_parameter(name), "parameter", f"Initial value of {name}: {text[0].lower()}{text[1:]}",
+                         float(value), unit))
+    for name, value in zip(config.input_names(), vehicle_start):
+        text, unit = _input_description(name, config)
+        table.append(Var(name, "input", text, float(value), unit))
+    table += [
+        Var("d_x", "input", "Disturbance added to the horizontal acceleration of the body", 0.0, "m/s2"),
+        Var("d_y", "input", "Disturbance added to the vertical acceleration of the body", 0.0, "m/s2"),
+        Var("d_phi", "input", "Disturbance added to the angular acceleration of the body", 0.0, "rad/s2"),
+    ]
+    for name in state_names(config):
+        text, unit = _state_text(name)
+        table.append(Var(name, "output", text, unit=unit, initial_from=(start_parameter(name),)))
+    table.append(Var("clamp_count", "output", "Number of (communication step, thrust input) pairs whose negative "
+                     "thrust command was clamped to 0", 0, type="Integer"))
+    return tuple(table)
+
+
+class PlantSlave(TableSlave):
+    """Plant FMU of the configuration (VEHICLE_TYPE, N_LINKS, OPTION) set by the slave script."""
+
+    VEHICLE_TYPE: ClassVar[int] = 2
+    N_LINKS: ClassVar[int] = 2
+    OPTION: ClassVar[int] = 2
+
+    @classmethod
+    def config(cls) -> ModelConfig:
+        """This FMU's model structure."""
+        return ModelConfig(cls.VEHICLE_TYPE, cls.N_LINKS, cls.OPTION)
+
+    @classmethod
+    def variables(cls) -> tuple[Var, ...]:
+        return plant_variables(cls.config())
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        config = self.config()
+        self.state_names = state_names(config)
+        self.input_names = config.input_names()
+        self.thrust_names = self.input_names[: config.n_links]
+        self.vehicle: Vehicle | None = None
+        self.max_step = DEFAULT_MAX_STEP
+        self.x: np.ndarray | None = None
+        self.clamp_count = 0
+        self.clamped: list[str] = []
+
+    def initialize(self) -> None:
+        config = self.config()
+        scalars = {name: self.values[name] for name in SCALAR_PARAMETERS}
+        params = VehicleParams(config.vehicle_type, config.n_links, config.option, **scalars)
+        max_step = self.values["max_step"]
+        if not (math.isfinite(max_step) and max_step > 0):
+            raise ValueError(f"parameter max_step must be finite and > 0, got {max_step!r}")
+        self.vehicle = Vehicle(params)
+        self.max_step = max_step
+        self.x = np.array([self.values[start_parameter(n)] for n in self.state_names])
+
+    def output(self, name: str) -> Any:
+        if name == "clamp_count":
+            return self.clamp_count
+        index = self.state_names.index(name)
+        if self.x is None:
+            return self.values[start_parameter(name)]
+        return self.x[index]
+
+    def step(self, t: float, h: float) -> bool:
+        command = [self.values[n] for n in self.input_names]
+        u, count = self.vehicle.clamp_thrusts(command)
+        clamped = [n for n, v in zip(self.thrust_names, command) if v < 0.0]
+        for name in clamped:
+            if name not in self.clamped:
+                self.warning(f"input {name} = {self.values[name]!r} N < 0 at t = {t!r} s: clamped to 0 "
+                             f"(a propeller pushes one way; counted in clamp_count)")
+        self.clamped = clamped
+        self.clamp_count += count
+        d = (self.values["d_x"], self.values["d_y"], self.values["d_phi"])
+        x = advance(self.vehicle, self.x, u, d, h, self.max_step)
+        if not np.all(np.isfinite(x)):
+            bad = [n for n, v in zip(self.state_names, x) if not math.isfinite(v)]
+            self.error(f"state {', '.join(bad)} became non-finite in doStep({t!r}, {h!r}); state kept at t = {t!r}")
+            return False
+        self.x = x
+        return True
+
+    def internal_state(self) -> dict[str, Any]:
+        return {
+            "x": None if self.x is None else [float(v) for v in self.x],
+            "clamp_count": self.clamp_count,
+            "clamped": list(self.clamped),
+        }
+
+    def restore_internal_state(self, state: dict[str, Any]) -> None:
+        if self.initialized and self.vehicle is None:  # a state restored into a fresh instance
+            self.initialize()
+        self.x = None if state["x"] is None else np.array(state["x"], dtype=float)
+        self.clamp_count = int(state["clamp_count"])
+        self.clamped = list(state["clamped"])

@@ -1,0 +1,251 @@
+"""Table-driven PythonFMU slave: one table of variables that the slave and the build both read.
+
+A slave declares its variables once, as a tuple of :class:`Var` (name, causality, type, unit,
+description, start, dependencies). :class:`TableSlave` registers them with PythonFMU, stores
+parameter and input values, checks every value set, keeps the internal state in get/set FMU
+state, and turns every failure into an error log message naming the culprit (the FMU's status
+shim, ``fmu_src/shim``, returns fmi2Error for a call that logged an error). The build writes
+causality, variability, initial, units, descriptions and dependencies into modelDescription.xml
+from the same table.
+
+Nothing here knows the vehicle: the model lives in the library, the adapters in
+:mod:`.plant`, :mod:`.controller` and :mod:`.reference`.
+"""
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+from pythonfmu import Fmi2Slave
+from pythonfmu.enums import Fmi2Causality, Fmi2Initial, Fmi2Status, Fmi2Variability
+from pythonfmu.variables import Boolean, Integer, Real
+
+#: Marker for :attr:`Var.initial_from`: the output's initial value depends on every parameter.
+ALL_PARAMETERS: tuple[str, ...] = ("*",)
+
+_TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean}
+
+
+@dataclass(frozen=True)
+class Var:
+    """One FMI scalar variable.
+
+    Parameters
+    ----------
+    name
+        FMI name (array style ``f[1]``).
+    causality
+        ``"parameter"``, ``"input"`` or ``"output"``.
+    description
+        Text for modelDescription.xml.
+    start
+        Start value (parameters and inputs; outputs declared ``initial="exact"``).
+    unit
+        SI unit (FMI syntax, e.g. ``"m/s2"``), empty for dimensionless.
+    type
+        ``"Real"``, ``"Integer"`` or ``"Boolean"``.
+    depends_on
+        Outputs only: the inputs the output depends on directly (empty: none, it is a state).
+    initial_from
+        Outputs only: None for ``initial="exact"`` (value = ``start``), else the parameters its
+        initial value is calculated from (``initial="calculated"``; :data:`ALL_PARAMETERS`: all).
+    """
+
+    name: str
+    causality: str
+    description: str
+    start: float | int | bool = 0.0
+    unit: str = ""
+    type: str = "Real"
+    depends_on: tuple[str, ...] = ()
+    initial_from: tuple[str, ...] | None = None
+
+    @property
+    def variability(self) -> str:
+        """FMI variability: parameters are fixed, Real signals continuous, others discrete."""
+        if self.causality == "parameter":
+            return "fixed"
+        return "continuous" if self.type == "Real" else "discrete"
+
+    @property
+    def initial(self) -> str | None:
+        """FMI initial attribute (outputs only)."""
+        if self.causality != "output":
+            return None
+        return "exact" if self.initial_from is None else "calculated"
+
+
+def is_finite_number(value: Any) -> bool:
+    """True for a finite real number."""
+    try:
+        return math.isfinite(float(value))
+    except (TypeError, ValueError):
+        return False
+
+
+class TableSlave(Fmi2Slave):
+    """PythonFMU slave whose variables come from :meth:`variables`.
+
+    Subclasses implement :meth:`variables`, :meth:`output`, :meth:`initialize`, :meth:`step`
+    and, for internal state, :meth:`internal_state` / :meth:`restore_internal_state`.
+    Errors are reported by :meth:`error`, which logs with status fmi2Error; a slave never lets
+    an exception escape (PythonFMU would turn it into fmi2Fatal and destroy the instance).
+    """
+
+    description: ClassVar[str] = ""
+
+    # ------------------------------------------------------------------ declaration
+    @classmethod
+    def variables(cls) -> tuple[Var, ...]:
+        """The FMU's variables, in value-reference order."""
+        raise NotImplementedError
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        self.table: dict[str, Var] = {v.name: v for v in self.variables()}
+        self.values: dict[str, Any] = {v.name: v.start for v in self.table.values() if v.causality != "output"}
+        self.time = 0.0
+        self.initialized = False
+        self.failed = False
+        for var in self.table.values():
+            self._register(var)
+
+    def _register(self, var: Var) -> None:
+        kind = _TYPES[var.type]
+        getter: Callable[[], Any]
+        setter: Callable[[Any], None]
+        if var.causality == "output":
+            getter = lambda n=var.name: self._read_output(n)  # noqa: E731
+            setter = lambda value, n=var.name: self.error(f"{n} is an output and cannot be set")  # noqa: E731
+        else:
+            getter = lambda n=var.name: self.values[n]  # noqa: E731
+            setter = lambda value, n=var.name: self._write(n, value)  # noqa: E731
+        initial = None if var.initial is None else Fmi2Initial[var.initial]
+        start = var.start if var.causality != "output" or var.initial == "exact" else None
+        self.register_variable(kind(
+            var.name, start=start, causality=Fmi2Causality[var.causality], description=var.description,
+            variability=Fmi2Variability[var.variability], initial=initial, getter=getter, setter=setter,
+        ))
+
+    # ------------------------------------------------------------------ logging
+    def error(self, message: str) -> None:
+        """Log ``message`` with status fmi2Error: the current FMI call returns fmi2Error."""
+        self.log(self._prefix(message), Fmi2Status.error)
+
+    def warning(self, message: str) -> None:
+        """Log ``message`` with status fmi2Warning."""
+        self.log(self._prefix(message), Fmi2Status.warning)
+
+    def _prefix(self, message: str) -> str:
+        return f"{self.modelName} {self.instance_name!r}: {message}".replace("%", " percent")
+
+    # ------------------------------------------------------------------ values
+    def parameter(self, name: str) -> Any:
+        """Current value of a parameter or input."""
+        return self.values[name]
+
+    def _write(self, name: str, value: Any) -> None:
+        var = self.table[name]
+        if var.causality == "parameter" and self.initialized:
+            self.error(f"parameter {name} is fixed: set it before initialisation (ignored {value!r})")
+            return
+        if var.type == "Real":
+            if not is_finite_number(value):
+                kind = "input" if var.causality == "input" else "parameter"
+                self.error(f"{kind} {name} = {value!r} is not finite; keeping {self.values[name]!r}")
+                return
+            value = float(value)
+        elif var.type == "Integer":
+            value = int(value)
+        else:
+            value = bool(value)
+        self.values[name] = value
+        self.changed(name)
+
+    def _read_output(self, name: str) -> Any:
+        try:
+            return self.output(name)
+        except Exception as exc:  # noqa: BLE001  (reported to the host, never raised into PythonFMU)
+            self.error(f"cannot compute output {name}: {exc!r}")
+            var = self.table[name]
+            return math.nan if var.type == "Real" else var.start
+
+    def changed(self, name: str) -> None:
+        """Hook: parameter or input ``name`` was set (e.g. to drop cached algebraic outputs)."""
+
+    def output(self, name: str) -> Any:
+        """Value of output ``name`` now."""
+        raise NotImplementedError
+
+    # ------------------------------------------------------------------ FMI life cycle
+    def setup_experiment(self, start_time: float, *args: Any) -> None:
+        self.time = float(start_time)
+
+    def exit_initialization_mode(self) -> None:
+        try:
+            self.initialize()
+            self.initialized = True
+        except ValueError as exc:
+            self.failed = True
+            self.error(f"invalid parameter: {exc}")
+        except Exception as exc:  # noqa: BLE001
+            self.failed = True
+            self.error(f"initialisation failed: {exc!r}")
+
+    def initialize(self) -> None:
+        """Build the model from the parameters; raise ValueError naming an invalid parameter."""
+        raise NotImplementedError
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        if not self.initialized:
+            self.error("doStep before a successful initialisation")
+            return False
+        if not (is_finite_number(step_size) and step_size > 0.0):
+            self.error(f"communication step size {step_size!r} must be finite and > 0")
+            return False
+        if not is_finite_number(current_time):
+            self.error(f"communication point {current_time!r} must be finite")
+            return False
+        try:
+            ok = self.step(float(current_time), float(step_size))
+        except Exception as exc:  # noqa: BLE001
+            self.error(f"doStep({current_time!r}, {step_size!r}) failed: {exc!r}")
+            return False
+        if ok:
+            self.time = current_time + step_size
+        return ok
+
+    def step(self, t: float, h: float) -> bool:
+        """Advance from ``t`` to ``t + h``; return False after logging an error."""
+        raise NotImplementedError
+
+    # ------------------------------------------------------------------ FMU state
+    def internal_state(self) -> dict[str, Any]:
+        """JSON-serialisable internal state beyond parameters and inputs."""
+        return {}
+
+    def restore_internal_state(self, state: dict[str, Any]) -> None:
+        """Restore what :meth:`internal_state` returned."""
+
+    def _get_fmu_state(self) -> dict[str, Any]:
+        return {
+            "values": dict(self.values),
+            "time": self.time,
+            "initialized": self.initialized,
+            "failed": self.failed,
+            "internal": self.internal_state(),
+        }
+
+    def _set_fmu_state(self, state: dict[str, Any]) -> None:
+        try:
+            self.values = dict(state["values"])
+            self.time = state["time"]
+            self.initialized = state["initialized"]
+            self.failed = state["failed"]
+            self.restore_internal_state(state["internal"])
+            for name in self.values:
+                self.changed(name)
+        except Exception as exc:  # noqa: BLE001
+            self.error(f"cannot restore FMU state: {exc!r}")
