@@ -186,20 +186,24 @@ class FeedbackLinearizingController:
 
 def conditioning(x: np.ndarray, z: np.ndarray, D: np.ndarray) -> tuple[float, str]:
     """Reciprocal 1-norm condition number of D with unit columns, and why it is singular (or "")."""
-    if not np.all(np.isfinite(D)):
+    if not np.isfinite(D).all():
         return 0.0, "decoupling matrix D is not finite"
-    where = f"u_Ns = {z[1]:.3g} N, cos(theta_1) = {math.cos(x[3]):.3g}"
-    norms = np.linalg.norm(D, axis=0)
-    if np.any(norms == 0.0):
-        return 0.0, f"decoupling matrix D has a zero column ({where})"
+    norms = np.sqrt((D * D).sum(axis=0))
+    if not norms.all():
+        return 0.0, f"decoupling matrix D has a zero column ({_where(x, z)})"
     Dn = D / norms
     try:
-        condition = float(1.0 / (np.linalg.norm(Dn, 1) * np.linalg.norm(np.linalg.inv(Dn), 1)))
+        condition = float(1.0 / (np.abs(Dn).sum(axis=0).max() * np.abs(np.linalg.inv(Dn)).sum(axis=0).max()))
     except np.linalg.LinAlgError:
         condition = 0.0
     if not condition >= SINGULAR_RCOND:
-        return condition, f"decoupling matrix D is singular (1/cond = {condition:.3g}; {where})"
+        return condition, f"decoupling matrix D is singular (1/cond = {condition:.3g}; {_where(x, z)})"
     return condition, ""
+
+
+def _where(x: np.ndarray, z: np.ndarray) -> str:
+    """The two quantities whose vanishing makes D singular, for messages."""
+    return f"u_Ns = {z[1]:.3g} N, cos(theta_1) = {math.cos(x[3]):.3g}"
 
 
 def regularised_solve(D: np.ndarray, target: np.ndarray) -> np.ndarray:
