@@ -8,7 +8,9 @@ from __future__ import annotations
 import argparse
 import sys
 
-COMMANDS: tuple = ()
+from . import cmd_simulate
+
+COMMANDS: tuple = (cmd_simulate,)
 
 
 def build_parser() -> argparse.ArgumentParser:

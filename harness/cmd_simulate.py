@@ -1,0 +1,108 @@
+"""``omnimav simulate SCENARIO``: run one of the paper's scenarios through the FMUs.
+
+Examples::
+
+    omnimav simulate sim1                       # Sim 1 on dist/ClosedLoop.ssp, results in results/
+    omnimav simulate circle --step 0.005 --method jacobi
+    omnimav simulate sim1 --set plant.m_b=5.2 --set controller.pole[1]=-0.8
+    omnimav simulate circle-attitude --ssp dist/ClosedLoopServo.ssp --out /tmp/servo
+"""
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+from .connections import ConnectionError
+from .master import PreparedSystem, load_system, run_prepared
+from .options import METHODS, RunOptions
+from .ordering import AlgebraicLoopError
+from .parameters import ParameterError, parse_assignment
+from .scenarios import SCENARIO_NAMES, TRACKING, get_scenario
+from .summary import format_summary, summarize
+
+#: The SSP run when --ssp is not given.
+DEFAULT_SSP = Path(__file__).resolve().parents[1] / "dist" / "ClosedLoop.ssp"
+
+#: Runs with at least this many steps show a progress bar.
+PROGRESS_MIN_STEPS = 5000
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    """Register ``simulate`` (with :func:`run` as its ``func``)."""
+    p = subparsers.add_parser(
+        "simulate",
+        help="run one of the paper's scenarios through the FMUs",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("scenario", choices=SCENARIO_NAMES, help="which scenario (DESIGN.md section 7)")
+    p.add_argument("--step", type=float, default=None, help="communication step h [s] (default: the SSP's, else 1e-3)")
+    p.add_argument("--stop", type=float, default=None, help="stop time [s] (default: the scenario's)")
+    p.add_argument("--out", type=Path, default=Path("results"), help="output directory (default: results/)")
+    p.add_argument("--method", choices=METHODS, default="gauss-seidel", help="master algorithm (default: gauss-seidel)")
+    p.add_argument("--set", dest="assignments", action="append", default=[], metavar="COMPONENT.NAME=VALUE",
+                   help="set a parameter or start value, e.g. plant.m_b=5.2 (repeatable)")
+    p.add_argument("--ssp", type=Path, default=None, help=f"SSP file to run (default: {DEFAULT_SSP.relative_to(DEFAULT_SSP.parents[1])})")
+    p.add_argument("--output-interval", type=float, default=None, help="recording interval [s] (default: every step)")
+    p.add_argument("--no-plots", action="store_true", help="write the CSV only")
+    p.add_argument("--connections", action="store_true", help="print the connection table and exchange order first")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=run)
+    return p
+
+
+def _error(message: str) -> int:
+    print(f"omnimav simulate: error: {message}", file=sys.stderr)
+    return 2
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the scenario; 0 on success, 1 if the run failed, 2 for bad arguments."""
+    logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    ssp = args.ssp if args.ssp is not None else DEFAULT_SSP
+    try:
+        overrides = dict(parse_assignment(a) for a in args.assignments)
+    except ParameterError as exc:
+        return _error(str(exc))
+    try:
+        system = load_system(ssp)
+    except FileNotFoundError as exc:
+        hint = " (run ./build.sh to build the FMUs and SSP files)" if args.ssp is None else ""
+        return _error(f"{exc}{hint}")
+    scenario = get_scenario(args.scenario)
+    parameter_set = args.scenario if args.scenario in system.parameter_sets else None
+    if parameter_set is None and args.scenario != "sim1":
+        return _error(f"{ssp.name} has no parameter set {args.scenario!r} (has: {', '.join(system.parameter_sets) or 'none'})")
+    step = args.step if args.step is not None else system.default_experiment.get("step", 1e-3)
+    stop = args.stop if args.stop is not None else scenario.stop_time
+    out_dir: Path = args.out
+    csv_path = out_dir / f"{args.scenario}.csv"
+    try:
+        options = RunOptions(stop_time=stop, step_size=step, method=args.method, parameter_set=parameter_set,
+                             parameters=overrides, output_interval=args.output_interval, result_file=csv_path)
+        options = replace(options, progress=not args.quiet and options.n_steps >= PROGRESS_MIN_STEPS)
+        prepared = PreparedSystem(system, options)
+    except (ValueError, KeyError, ConnectionError, ParameterError, AlgebraicLoopError) as exc:
+        return _error(exc.args[0] if exc.args else str(exc))
+    if args.connections:
+        print(prepared.describe(), end="\n\n")
+    print(f"{scenario.description}\n  {ssp.name}, {args.method}, h = {step:g} s, stop = {stop:g} s")
+    result = run_prepared(prepared)
+    print(format_summary(summarize(result)))
+    print(f"  results: {csv_path}")
+    if not args.no_plots and len(result.time) > 1:
+        for path in _plots(result, out_dir, args.scenario, scenario.description):
+            print(f"  figure:  {path}")
+    if not result.ok:
+        print(f"omnimav simulate: run failed: {result.message}", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _plots(result, out_dir: Path, name: str, title: str) -> list[Path]:
+    from .plots import plot_all
+
+    return plot_all(result, out_dir, name, name in TRACKING, title=name)

@@ -1,0 +1,95 @@
+"""Write ``dist/ClosedLoop.ssp`` and ``dist/ClosedLoopServo.ssp`` from the FMUs in ``dist/``.
+
+Usage: ``python -m harness.ssp_build dist`` (build.sh runs it after the FMU build).
+
+Each archive wires reference -> controller <-> plant by the names of DESIGN.md section 6 (every
+reference output to the controller input of the same name, every plant output to the
+controller, every controller output to the plant). ``SystemStructure.ssd`` holds the nominal
+parameters, the controller's default poles and Sim 1; the variant SSDs ``sim2.ssd``,
+``circle.ssd`` and ``circle-attitude.ssd`` hold the other scenarios (:mod:`harness.scenarios`).
+"""
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+from omnimav_fmu import VehicleParams
+
+from .connections import Connection, connect_by_name
+from .fmu_info import FmuInfo
+from .scenarios import SCENARIO_NAMES, default_poles, get_scenario, nominal_values, scenario_values
+from .ssp import write_ssp
+
+#: Default communication step written into the SSPs' DefaultExperiment [s].
+DEFAULT_STEP = 1e-3
+
+
+@dataclass(frozen=True)
+class ClosedLoopSpec:
+    """Which FMUs make one closed-loop SSP."""
+
+    name: str
+    plant: str
+    controller: str
+    reference: str
+    option: int
+    description: str
+
+    def fmus(self, dist: Path) -> dict[str, Path]:
+        """Component name -> FMU file in ``dist``."""
+        return {"reference": dist / self.reference, "controller": dist / self.controller, "plant": dist / self.plant}
+
+    def params(self) -> VehicleParams:
+        """The nominal vehicle of this loop."""
+        return VehicleParams(option=self.option)
+
+
+CLOSED_LOOPS: tuple[ClosedLoopSpec, ...] = (
+    ClosedLoopSpec("ClosedLoop", "OmniMavPlant.fmu", "OmniMavController.fmu", "OmniMavReference.fmu", 2,
+                   "Type 2, N = 2, coupled-rotor module (option 2) under dynamic feedback linearisation"),
+    ClosedLoopSpec("ClosedLoopServo", "OmniMavPlantServo.fmu", "OmniMavControllerServo.fmu", "OmniMavReference.fmu", 1,
+                   "Type 2, N = 2, servo on joint 2 (option 1) under dynamic feedback linearisation"),
+)
+
+
+def closed_loop_connections(fmus: dict[str, Path]) -> list[Connection]:
+    """reference -> controller, plant -> controller, controller -> plant, all by name."""
+    infos = {name: FmuInfo.read(path) for name, path in fmus.items()}
+    return (connect_by_name("reference", "controller", infos)
+            + connect_by_name("plant", "controller", infos)
+            + connect_by_name("controller", "plant", infos))
+
+
+def closed_loop_values(spec: ClosedLoopSpec, scenario: str) -> dict:
+    """Nominal plant and controller parameters, poles, and the scenario's start values."""
+    params = spec.params()
+    return {**nominal_values(params, "plant"), **nominal_values(params, "controller", default_poles()),
+            **scenario_values(scenario, params)}
+
+
+def build(spec: ClosedLoopSpec, dist: Path) -> Path:
+    """Write ``dist/<spec.name>.ssp``."""
+    fmus = spec.fmus(dist)
+    missing = [str(p) for p in fmus.values() if not p.is_file()]
+    if missing:
+        raise FileNotFoundError(f"{spec.name}: FMUs missing (run the FMU build first): {', '.join(missing)}")
+    connections = closed_loop_connections(fmus)
+    base = closed_loop_values(spec, "sim1")
+    variants = {name: closed_loop_values(spec, name) for name in SCENARIO_NAMES if name != "sim1"}
+    return write_ssp(dist / f"{spec.name}.ssp", spec.name, fmus, connections, base, "sim1", variants,
+                     stop_time=get_scenario("sim1", spec.params()).stop_time, step_size=DEFAULT_STEP,
+                     description=spec.description)
+
+
+def main(argv: list[str]) -> int:
+    """``python -m harness.ssp_build DIST``."""
+    dist = Path(argv[0] if argv else "dist")
+    for spec in CLOSED_LOOPS:
+        path = build(spec, dist)
+        print(f"wrote {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
