@@ -152,6 +152,13 @@ def slave_script(spec: FmuSpec) -> str:
         f"    description = {spec.description!r}",
     ]
     lines += [f"    {name} = {value!r}" for name, value in spec.attributes]
+    lines += [
+        "",
+        "    def __init__(self, **kwargs):",
+        "        # Defined here on purpose: with an inherited __init__, PythonFMU 0.7 crashes (SIGSEGV)",
+        "        # on the second fmi2Instantiate in a process (measured).",
+        "        super().__init__(**kwargs)",
+    ]
     return "\n".join(lines) + "\n"
 
 
