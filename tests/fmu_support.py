@@ -1,0 +1,156 @@
+"""Helpers of the FMU tests (tests/test_fmu_*.py): load the built FMUs with FMPy, by name.
+
+Nothing here imports the build (``fmu_src``): the FMUs are loaded from ``dist/`` as any host
+would. If ``dist/`` lacks an FMU, it is built once in a separate process.
+"""
+from __future__ import annotations
+
+import shutil
+import subprocess
+import sys
+import tempfile
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+from fmpy import calloc, extract, free, read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import (
+    FMU2Slave,
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+)
+
+ROOT = Path(__file__).resolve().parents[1]
+DIST = ROOT / "dist"
+FMU_NAMES = ("OmniMavPlant", "OmniMavPlantServo", "OmniMavPlantType1", "OmniMavController",
+             "OmniMavControllerServo", "OmniMavReference")
+STATUS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
+
+_EXTRACTED: dict[str, str] = {}
+
+
+def fmu_path(name: str) -> Path:
+    """Path of a built FMU (building all of them in a subprocess if one is missing)."""
+    if not all((DIST / f"{n}.fmu").is_file() for n in FMU_NAMES):
+        subprocess.run([sys.executable, "-m", "fmu_src.build", str(DIST)], cwd=ROOT, check=True)
+    return DIST / f"{name}.fmu"
+
+
+def _unzipped(name: str) -> str:
+    if name not in _EXTRACTED:
+        directory = tempfile.mkdtemp(prefix=f"test_{name}_")
+        _EXTRACTED[name] = extract(str(fmu_path(name)), unzipdir=directory)
+    return _EXTRACTED[name]
+
+
+def cleanup() -> None:
+    """Remove the extracted FMUs."""
+    for directory in _EXTRACTED.values():
+        shutil.rmtree(directory, ignore_errors=True)
+    _EXTRACTED.clear()
+
+
+class Instance:
+    """One FMU instance driven through FMPy's FMU2Slave, with variables by name.
+
+    Log messages are kept in :attr:`messages` as (status label, text).
+
+    Parameters
+    ----------
+    name
+        FMU name (``OmniMavPlant``...).
+    instance_name
+        FMI instance name.
+    logging_on
+        FMI loggingOn (warnings and errors are delivered either way).
+    """
+
+    def __init__(self, name: str, instance_name: str = "instance", logging_on: bool = False) -> None:
+        self.model_description = read_model_description(str(fmu_path(name)))
+        self.variables = {v.name: v for v in self.model_description.modelVariables}
+        self.messages: list[tuple[str, str]] = []
+        self._logger = fmi2CallbackLoggerTYPE(self._log)
+        self.callbacks = fmi2CallbackFunctions()
+        self.callbacks.logger = self._logger
+        self.callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        self.callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        self.slave = FMU2Slave(guid=self.model_description.guid, unzipDirectory=_unzipped(name),
+                               modelIdentifier=self.model_description.coSimulation.modelIdentifier,
+                               instanceName=instance_name)
+        self.slave.instantiate(callbacks=self.callbacks, loggingOn=logging_on)
+        self.time = 0.0
+
+    def _log(self, env, instance: bytes, status: int, category: bytes, message: bytes) -> None:
+        self.messages.append((STATUS[status], message.decode("utf-8", "replace")))
+
+    def vr(self, name: str) -> int:
+        """Value reference of a variable."""
+        return self.variables[name].valueReference
+
+    def set(self, values: Mapping[str, float | int | bool]) -> None:
+        """Set variables by name (each with its FMI type)."""
+        for name, value in values.items():
+            kind = self.variables[name].type
+            if kind == "Real":
+                self.slave.setReal([self.vr(name)], [float(value)])
+            elif kind == "Integer":
+                self.slave.setInteger([self.vr(name)], [int(value)])
+            else:
+                self.slave.setBoolean([self.vr(name)], [bool(value)])
+
+    def get(self, names: Sequence[str]) -> list[float]:
+        """Values of variables by name (Reals, Integers and Booleans)."""
+        out = []
+        for name in names:
+            kind = self.variables[name].type
+            if kind == "Real":
+                out.append(self.slave.getReal([self.vr(name)])[0])
+            elif kind == "Integer":
+                out.append(self.slave.getInteger([self.vr(name)])[0])
+            else:
+                out.append(self.slave.getBoolean([self.vr(name)])[0])
+        return out
+
+    def initialize(self, values: Mapping[str, float | int | bool] | None = None, start_time: float = 0.0) -> None:
+        """setupExperiment, set ``values``, enter and exit initialisation mode."""
+        self.slave.setupExperiment(startTime=start_time)
+        self.set(values or {})
+        self.slave.enterInitializationMode()
+        self.slave.exitInitializationMode()
+        self.time = start_time
+
+    def step(self, h: float) -> None:
+        """doStep from the current time."""
+        self.slave.doStep(self.time, h)
+        self.time += h
+
+    def free(self) -> None:
+        """Terminate (if possible) and free the instance."""
+        try:
+            self.slave.terminate()
+        except FMICallException:
+            pass
+        self.slave.freeInstance()
+
+    def errors(self) -> list[str]:
+        """Messages logged with status Error."""
+        return [m for s, m in self.messages if s == "Error"]
+
+    def warnings(self) -> list[str]:
+        """Messages logged with status Warning."""
+        return [m for s, m in self.messages if s == "Warning"]
+
+
+def status_of(call) -> int:
+    """FMI status of ``call()`` (0 if it returned normally)."""
+    try:
+        call()
+    except FMICallException as exc:
+        text = str(exc)
+        return int(text.split("status ")[1].split()[0])
+    return 0
+
+
+__all__ = ["DIST", "FMU_NAMES", "Instance", "cleanup", "fmu_path", "status_of"]
