@@ -2,12 +2,9 @@
 from __future__ import annotations
 
 import logging
-import shutil
-import tempfile
 from collections.abc import Mapping, Sequence
 from ctypes import byref
 
-from fmpy import extract
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (
     FMU2Slave,
@@ -22,6 +19,7 @@ from fmpy.fmi2 import (
     fmi2Boolean,
 )
 
+from . import pythonfmu_guard
 from .fmu_info import FmuInfo
 
 STATUS_LABELS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
@@ -77,8 +75,7 @@ class FmuInstance:
         self.info = info
         self.time = 0.0
         self.last_message = ""
-        self._unzipdir = tempfile.mkdtemp(prefix=f"omnimav-{name}-")
-        extract(str(info.path), self._unzipdir)
+        self._unzipdir = pythonfmu_guard.extracted(info.path)
         md = info.model_description
         self.fmu = FMU2Slave(
             guid=md.guid,
@@ -90,6 +87,7 @@ class FmuInstance:
         self._instantiated = False
         self._initialised = False
         try:
+            pythonfmu_guard.prepare(self._unzipdir)
             self.fmu.instantiate(callbacks=self._callbacks, loggingOn=logging_on)
         except Exception as exc:
             self.free()
@@ -154,7 +152,8 @@ class FmuInstance:
         self.time = t + h
 
     def free(self) -> None:
-        """Terminate (if initialised), free the instance, unload the library, remove the unzip dir."""
+        """Terminate (if initialised), free the instance and unload the library (the extracted FMU
+        is kept for the next instance, see :mod:`harness.pythonfmu_guard`)."""
         try:
             if self._instantiated:
                 if self._initialised:
@@ -173,7 +172,6 @@ class FmuInstance:
                     pass
         finally:
             self._instantiated = self._initialised = False
-            shutil.rmtree(self._unzipdir, ignore_errors=True)
 
     # ------------------------------------------------------------------ values by name
     def set_values(self, values: Mapping[str, object]) -> None:
