@@ -18,9 +18,12 @@ from __future__ import annotations
 
 import logging
 import time as _time
+from collections.abc import Callable, Mapping
 from pathlib import Path
 
 import numpy as np
+
+from fmpy.fmi1 import FMICallException
 
 from .connections import check_connections, connection_table
 from .exchange import ExchangePlan
@@ -55,10 +58,11 @@ class PreparedSystem:
         Before anything is instantiated.
     """
 
-    def __init__(self, system: System, options: RunOptions) -> None:
+    def __init__(self, system: System, options: RunOptions, fmus: Mapping[str, FmuInfo] | None = None) -> None:
         self.system = system
         self.options = options
-        self.fmus: dict[str, FmuInfo] = {name: FmuInfo.read(path) for name, path in system.components.items()}
+        self.fmus: dict[str, FmuInfo] = (dict(fmus) if fmus is not None else
+                                         {name: FmuInfo.read(path) for name, path in system.components.items()})
         check_connections(system.connections, self.fmus)
         values = system.start_values(options.parameter_set)
         values.update(options.parameters)
@@ -119,32 +123,63 @@ def run(system: System | str | Path, options: RunOptions | None = None) -> Resul
     return run_prepared(prepared)
 
 
-def run_prepared(prepared: PreparedSystem) -> Result:
-    """Run a :class:`PreparedSystem` (see :func:`run`)."""
+#: An input signal: its value at a communication point t [s].
+InputSignal = Callable[[float], float]
+
+
+def run_prepared(prepared: PreparedSystem, instances: Mapping[str, FmuInstance] | None = None,
+                 inputs: Mapping[str, InputSignal] | None = None) -> Result:
+    """Run a :class:`PreparedSystem` (see :func:`run`).
+
+    Parameters
+    ----------
+    prepared
+        The checked system and its options.
+    instances
+        FMUs already instantiated, by component name, freshly instantiated or reset (see
+        :class:`Session`); they are used as they are and not freed. Default: instantiate every
+        FMU here and free it at the end.
+    inputs
+        Signals driving unconnected Real inputs, ``{"component.variable": f}``: ``f(t_k)`` is set
+        at every communication point t_k (and at the start time during initialisation) and held
+        over the step, e.g. the plant's disturbance ``plant.d_x``.
+
+    Raises
+    ------
+    ValueError
+        If an input signal names no unconnected Real input (before any FMU is instantiated).
+    """
     opts = prepared.options
+    signals = _check_input_signals(prepared, inputs or {})
     recorder = Recorder(prepared.columns, opts.record_every)
     row = np.zeros(len(prepared.columns))
-    instances: dict[str, FmuInstance] = {}
+    owned = instances is None
+    instances = {} if owned else dict(instances)
     ok, message = True, ""
     n = opts.n_steps
     progress = _progress_bar(n, opts.progress)
     t = opts.start_time
     start = _time.perf_counter()
     try:
-        for name, info in prepared.fmus.items():
-            instances[name] = FmuInstance(name, info, logging_on=opts.logging_on)
+        if owned:
+            for name, info in prepared.fmus.items():
+                instances[name] = FmuInstance(name, info, logging_on=opts.logging_on)
         plan = ExchangePlan(prepared.stages, instances, prepared.columns)
+        drive = [(instances[comp].port(names), fs) for comp, names, fs in signals]
         for name, inst in instances.items():
             inst.setup(opts.start_time, opts.stop_time)
             inst.set_values(prepared.start_values[name])
         for inst in instances.values():
             inst.enter_initialization()
+        _drive(drive, opts.start_time)
         plan.exchange(row)
         for inst in instances.values():
             inst.exit_initialization()
         steppers = list(instances.values())
         for k in range(n + 1):
             t = opts.time(k)
+            if drive:
+                _drive(drive, t)
             plan.exchange(row)
             last = k == n
             if recorder.due(k, last):
@@ -161,8 +196,9 @@ def run_prepared(prepared: PreparedSystem) -> Result:
         ok, message = False, str(exc)
         log.error("run stopped: %s", message)
     finally:
-        for inst in instances.values():
-            inst.free()
+        if owned:
+            for inst in instances.values():
+                inst.free()
         if progress is not None:
             progress.close()
     wall = _time.perf_counter() - start
@@ -171,6 +207,122 @@ def run_prepared(prepared: PreparedSystem) -> Result:
     if opts.result_file is not None:
         result.to_csv(opts.result_file)
     return result
+
+
+def _check_input_signals(prepared: PreparedSystem, inputs: Mapping[str, InputSignal]
+                         ) -> list[tuple[str, list[str], list[InputSignal]]]:
+    """Group input signals by component, refusing names that are not unconnected Real inputs."""
+    connected = {c.end for c in prepared.system.connections}
+    grouped: dict[str, tuple[list[str], list[InputSignal]]] = {}
+    problems = []
+    for qualified, f in inputs.items():
+        comp, _, var = qualified.partition(".")
+        info = prepared.fmus.get(comp)
+        v = info.variables.get(var) if info is not None else None
+        if v is None or v.causality != "input" or v.type != "Real":
+            problems.append(f"{qualified!r} is not a Real input of a component")
+        elif qualified in connected:
+            problems.append(f"{qualified!r} is connected; an input signal may drive only unconnected inputs")
+        elif not callable(f):
+            problems.append(f"{qualified!r}: the signal must be callable f(t), got {f!r}")
+        else:
+            names, fs = grouped.setdefault(comp, ([], []))
+            names.append(var)
+            fs.append(f)
+    if problems:
+        raise ValueError("invalid input signals:\n  " + "\n  ".join(problems))
+    return [(comp, names, fs) for comp, (names, fs) in grouped.items()]
+
+
+def _drive(drive, t: float) -> None:
+    for port, fs in drive:
+        port.write([float(f(t)) for f in fs])
+
+
+class Session:
+    """A system whose FMUs are instantiated once and reset (``fmi2Reset``) between runs.
+
+    For studies that run the same system many times in one process: instantiation (and, for
+    PythonFMU FMUs, importing the slave's modules) is paid once, and every run after the first
+    starts from ``fmi2Reset``. Each :meth:`run` gives the same result as :func:`run` with the
+    same options.
+
+    Parameters
+    ----------
+    system
+        A :class:`~harness.system.System` or the path of an SSP file.
+    logging_on
+        Passed to ``fmi2Instantiate`` (the FMUs' messages go to the ``harness.fmu`` logger).
+
+    Examples
+    --------
+    >>> with Session("dist/ClosedLoop.ssp") as session:               # doctest: +SKIP
+    ...     for m_b in (4.9, 5.0, 5.1):
+    ...         r = session.run(RunOptions(stop_time=10, step_size=0.01, parameter_set="circle",
+    ...                                    parameters={"plant.m_b": m_b}))
+    """
+
+    def __init__(self, system: System | str | Path, logging_on: bool = True) -> None:
+        self.system = load_system(system)
+        self.logging_on = logging_on
+        self.fmus: dict[str, FmuInfo] = {name: FmuInfo.read(path) for name, path in self.system.components.items()}
+        self.instances: dict[str, FmuInstance] = {}
+        self.runs = 0
+
+    def prepare(self, options: RunOptions) -> PreparedSystem:
+        """Check the system for ``options`` (see :class:`PreparedSystem`), reusing the parsed FMUs."""
+        return PreparedSystem(self.system, options, fmus=self.fmus)
+
+    def run(self, options: RunOptions | None = None, inputs: Mapping[str, InputSignal] | None = None) -> Result:
+        """One run (see :func:`run_prepared`); the FMUs are reset first if they have run before.
+
+        Raises
+        ------
+        FmuStatusError
+            If an FMU cannot be instantiated or reset.
+        """
+        prepared = self.prepare(options if options is not None else RunOptions())
+        _check_input_signals(prepared, inputs or {})
+        self._ready(prepared.options.logging_on)
+        self.runs += 1
+        return run_prepared(prepared, instances=self.instances, inputs=inputs)
+
+    def _ready(self, logging_on: bool) -> None:
+        if self.instances and self.runs:
+            try:
+                for inst in self.instances.values():
+                    _reset(inst)
+                return
+            except FmuStatusError as exc:
+                log.warning("reset failed (%s): instantiating again", exc)
+                self.close()
+        if not self.instances:
+            for name, info in self.fmus.items():
+                self.instances[name] = FmuInstance(name, info, logging_on=self.logging_on and logging_on)
+            self.runs = 0
+
+    def close(self) -> None:
+        """Free every instance (a later :meth:`run` instantiates them again)."""
+        for inst in self.instances.values():
+            inst.free()
+        self.instances.clear()
+
+    def __enter__(self) -> "Session":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def _reset(inst: FmuInstance) -> None:
+    """``fmi2Reset`` of one instance (back to the state right after instantiation)."""
+    try:
+        status = inst.fmu.reset()
+    except FMICallException as exc:
+        raise FmuStatusError(inst.name, "fmi2Reset", inst.time, exc.status, inst.last_message) from None
+    if status is not None and status > 1:
+        raise FmuStatusError(inst.name, "fmi2Reset", inst.time, status, inst.last_message)
+    inst.time = 0.0
 
 
 def _progress_bar(n_steps: int, enabled: bool):
