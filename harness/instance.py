@@ -2,9 +2,10 @@
 from __future__ import annotations
 
 import logging
+import weakref
 from collections.abc import Mapping, Sequence
-from ctypes import byref
 
+from fmpy import calloc, free
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (
     FMU2Slave,
@@ -26,6 +27,28 @@ STATUS_LABELS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
 
 log = logging.getLogger("harness.master")
 fmu_log = logging.getLogger("harness.fmu")
+
+
+_instances: dict[int, "weakref.ref[FmuInstance]"] = {}
+_next_key = 0
+
+
+def _route_message(env, instance_name, status, category, message) -> None:
+    """The one logger callback handed to every FMU: finds the instance by componentEnvironment."""
+    text = message.decode("utf-8", "replace").replace("%%", "%") if message else ""
+    cat = category.decode("utf-8", "replace") if category else ""
+    ref = _instances.get(env or 0)
+    inst = ref() if ref is not None else None
+    if inst is not None:
+        inst._log(status, cat, text)
+    else:
+        name = instance_name.decode("utf-8", "replace") if instance_name else "?"
+        fmu_log.log(logging.WARNING if status else logging.DEBUG, "[%s] %s %s: %s", name, status_label(status), cat, text)
+
+
+_LOGGER = fmi2CallbackLoggerTYPE(_route_message)
+_ALLOCATE = fmi2CallbackAllocateMemoryTYPE(calloc)
+_FREE = fmi2CallbackFreeMemoryTYPE(free)
 
 
 class FmuStatusError(RuntimeError):
@@ -86,6 +109,7 @@ class FmuInstance:
         self._callbacks = self._make_callbacks()
         self._instantiated = False
         self._initialised = False
+        self.failed_status = 0
         try:
             pythonfmu_guard.prepare(self._unzipdir)
             self.fmu.instantiate(callbacks=self._callbacks, loggingOn=logging_on)
@@ -96,33 +120,36 @@ class FmuInstance:
 
     # ------------------------------------------------------------------ logging
     def _make_callbacks(self) -> fmi2CallbackFunctions:
-        from fmpy import calloc, free  # the C allocator FMPy itself hands to FMUs
+        """Callbacks whose logger routes this instance's messages to :meth:`_log`.
 
-        def logger(env, instance_name, status, category, message) -> None:
-            text = message.decode("utf-8", "replace") if message else ""
-            cat = category.decode("utf-8", "replace") if category else ""
-            if status >= 1:
-                self.last_message = text
-            level = logging.DEBUG if status == 0 else logging.WARNING if status == 1 else logging.ERROR
-            fmu_log.log(level, "[%s] %s %s: %s", self.name, status_label(status), cat, text)
-
+        The logger is one process-wide ctypes thunk (never freed, so an FMU that logs late cannot
+        call freed memory); the instance is found through ``componentEnvironment``. FMPy's
+        printf-formatting proxy is not used: it keeps the logger in one C global shared by every
+        FMU in the process. Messages are taken as they come (the project's FMUs format them).
+        """
+        global _next_key
+        _next_key += 1
+        self._key = _next_key
+        _instances[self._key] = weakref.ref(self)
         callbacks = fmi2CallbackFunctions()
-        callbacks.logger = fmi2CallbackLoggerTYPE(logger)
-        callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        try:
-            from fmpy.logging import addLoggerProxy
-
-            addLoggerProxy(byref(callbacks))
-        except Exception:  # pragma: no cover - the proxy only formats printf arguments
-            pass
+        callbacks.logger = _LOGGER
+        callbacks.allocateMemory = _ALLOCATE
+        callbacks.freeMemory = _FREE
+        callbacks.componentEnvironment = self._key
         return callbacks
+
+    def _log(self, status: int, category: str, text: str) -> None:
+        if status >= 1:
+            self.last_message = text
+        level = logging.DEBUG if status == 0 else logging.WARNING if status == 1 else logging.ERROR
+        fmu_log.log(level, "[%s] %s %s: %s", self.name, status_label(status), category, text)
 
     def _check(self, function: str, call) -> int:
         """Run one FMI call; log a Warning, raise :class:`FmuStatusError` above it."""
         try:
             status = call()
         except FMICallException as exc:
+            self.failed_status = exc.status
             raise FmuStatusError(self.name, function, self.time, exc.status, self.last_message) from None
         if status == 1:
             log.warning("FMU %r returned Warning from %s at t = %.6g s%s", self.name, function, self.time,
@@ -156,11 +183,13 @@ class FmuInstance:
         is kept for the next instance, see :mod:`harness.pythonfmu_guard`)."""
         try:
             if self._instantiated:
-                if self._initialised:
+                if self._initialised and self.failed_status < 3:  # FMI 2.0: no terminate after Error/Fatal
                     try:
                         self.fmu.terminate()
                     except Exception as exc:  # a failed FMU may refuse to terminate; free it anyway
                         log.debug("terminate of %r failed: %s", self.name, exc)
+                if self.failed_status >= 4:  # Fatal: the instance must not be touched any more
+                    return
                 try:
                     self.fmu.freeInstance()
                 except Exception as exc:
@@ -172,6 +201,7 @@ class FmuInstance:
                     pass
         finally:
             self._instantiated = self._initialised = False
+            _instances.pop(getattr(self, "_key", 0), None)
 
     # ------------------------------------------------------------------ values by name
     def set_values(self, values: Mapping[str, object]) -> None:

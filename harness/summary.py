@@ -80,7 +80,11 @@ def settling_time(t: np.ndarray, error: np.ndarray, fraction: float = SETTLING_F
 
 
 def summarize(result: Result) -> Summary:
-    """The :class:`Summary` of a closed-loop result."""
+    """The :class:`Summary` of a closed-loop result (nan figures when nothing was recorded)."""
+    if len(result.time) == 0:
+        nan3 = (math.nan,) * 3
+        return Summary(nan3, nan3, math.nan, math.nan, math.nan, {}, result.wall_time, 0.0, 0.0,
+                       result.ok, result.message)
     e = pose_errors(result)
     t = result.time
     settle = max(settling_time(t, e[:, i]) for i in range(3))
@@ -106,6 +110,10 @@ def format_summary(s: Summary, title: str = "") -> str:
     """Readable multi-line text of a :class:`Summary`."""
     deg = math.degrees
     lines = [title] if title else []
+    if math.isnan(s.final_error[0]):
+        lines.append("  nothing recorded")
+        lines.append(f"  FAILED: {s.message}" if not s.ok else "")
+        return "\n".join(lines)
     lines += [
         f"  final pose error    x {s.final_error[0]:.3e} m   y {s.final_error[1]:.3e} m   "
         f"phi {s.final_error[2]:.3e} rad ({deg(s.final_error[2]):.3g} deg)",
