@@ -14,6 +14,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from . import library
 from .library import (
     DEFAULT_POLES, DESCRIPTIONS, SCALAR_PARAMETERS, UNITS, FeedbackLinearizingController, ModelConfig,
     VehicleParams,
@@ -103,8 +104,8 @@ class ControllerSlave(TableSlave):
         self.was_singular = False
 
     def _build(self) -> FeedbackLinearizingController:
-        params = VehicleParams(2, 2, self.OPTION, **{n: self.values[n] for n in SCALAR_PARAMETERS})
-        return FeedbackLinearizingController(params, [self.values[f"pole[{i}]"] for i in range(1, 5)])
+        params = library.VehicleParams(2, 2, self.OPTION, **{n: self.values[n] for n in SCALAR_PARAMETERS})
+        return library.FeedbackLinearizingController(params, [self.values[f"pole[{i}]"] for i in range(1, 5)])
 
     def initialize(self) -> None:
         self.controller = self._build()

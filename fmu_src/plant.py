@@ -13,7 +13,8 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from .library import DESCRIPTIONS, SCALAR_PARAMETERS, UNITS, ModelConfig, Vehicle, VehicleParams, advance
+from . import library
+from .library import DESCRIPTIONS, SCALAR_PARAMETERS, UNITS, ModelConfig, Vehicle, VehicleParams
 from .runtime import TableSlave, Var
 
 #: Default longest RK4 sub-step [s] (error vs sub-step: fmu_src/README.md).
@@ -132,11 +133,11 @@ class PlantSlave(TableSlave):
     def initialize(self) -> None:
         config = self.config()
         scalars = {name: self.values[name] for name in SCALAR_PARAMETERS}
-        params = VehicleParams(config.vehicle_type, config.n_links, config.option, **scalars)
+        params = library.VehicleParams(config.vehicle_type, config.n_links, config.option, **scalars)
         max_step = self.values["max_step"]
         if not (math.isfinite(max_step) and max_step > 0):
             raise ValueError(f"parameter max_step must be finite and > 0, got {max_step!r}")
-        self.vehicle = Vehicle(params)
+        self.vehicle = library.Vehicle(params)
         self.max_step = max_step
         self.x = np.array([self.values[start_parameter(n)] for n in self.state_names])
 
@@ -159,7 +160,7 @@ class PlantSlave(TableSlave):
         self.clamped = clamped
         self.clamp_count += count
         d = (self.values["d_x"], self.values["d_y"], self.values["d_phi"])
-        x = advance(self.vehicle, self.x, u, d, h, self.max_step)
+        x = library.advance(self.vehicle, self.x, u, d, h, self.max_step)
         if not np.all(np.isfinite(x)):
             bad = [n for n, v in zip(self.state_names, x) if not math.isfinite(v)]
             self.error(f"state {', '.join(bad)} became non-finite in doStep({t!r}, {h!r}); state kept at t = {t!r}")

@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from .controller import reference_signals
+from . import library
 from .library import Reference
 from .runtime import ALL_PARAMETERS, TableSlave, Var
 
@@ -57,7 +58,7 @@ class ReferenceSlave(TableSlave):
         self.cached: tuple[float, np.ndarray] | None = None
 
     def _build(self) -> Reference:
-        return Reference(**{f.name: self.values[f.name] for f in fields(Reference)})
+        return library.Reference(**{f.name: self.values[f.name] for f in fields(Reference)})
 
     def initialize(self) -> None:
         self.reference = self._build()

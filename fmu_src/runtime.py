@@ -22,6 +22,8 @@ from pythonfmu import Fmi2Slave
 from pythonfmu.enums import Fmi2Causality, Fmi2Initial, Fmi2Status, Fmi2Variability
 from pythonfmu.variables import Boolean, Integer, Real
 
+from . import library
+
 #: Marker for :attr:`Var.initial_from`: the output's initial value depends on every parameter.
 ALL_PARAMETERS: tuple[str, ...] = ("*",)
 
@@ -104,6 +106,7 @@ class TableSlave(Fmi2Slave):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
+        library.refresh(self.resources)
         self.table: dict[str, Var] = {v.name: v for v in self.variables()}
         self.values: dict[str, Any] = {v.name: v.start for v in self.table.values() if v.causality != "output"}
         self.time = 0.0
@@ -185,6 +188,7 @@ class TableSlave(Fmi2Slave):
 
     def exit_initialization_mode(self) -> None:
         try:
+            library.refresh(self.resources)
             self.initialize()
             self.initialized = True
         except ValueError as exc:
