@@ -17,3 +17,4 @@ if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ]; then
     echo "$want" > "$stamp"
 fi
 .venv/bin/python -m fmu_src.build dist
+.venv/bin/python -m harness.ssp_build dist

@@ -97,7 +97,7 @@ def build_ssd(
     start_time, stop_time, step_size
         The DefaultExperiment (step as libcosim's fixed-step annotation).
     """
-    root = etree.Element(_q("ssd", "SystemStructureDescription"), nsmap={k: NS[k] for k in ("ssd", "ssc", "ssv")})
+    root = etree.Element(_q("ssd", "SystemStructureDescription"), nsmap=dict(NS))
     root.set("version", "1.0")
     root.set("name", name)
     root.set("generationTool", "omnimav-fmu harness.ssp")
@@ -144,7 +144,9 @@ def build_ssd(
     if step_size is not None:
         annotations = etree.SubElement(experiment, _q("ssd", "Annotations"))
         annotation = etree.SubElement(annotations, _q("ssc", "Annotation"), type="com.opensimulationplatform")
-        algorithm = etree.SubElement(annotation, _q("osp", "Algorithm"), nsmap={"osp": NS["osp"]})
+        # the osp prefix is declared on the root: libcosim reads every attribute of osp:Algorithm
+        # (a namespace declaration included) as an algorithm name
+        algorithm = etree.SubElement(annotation, _q("osp", "Algorithm"))
         etree.SubElement(algorithm, _q("osp", "FixedStepAlgorithm"), baseStepSize=repr(float(step_size)))
     return etree.tostring(root, xml_declaration=True, encoding="UTF-8", pretty_print=True)
 
