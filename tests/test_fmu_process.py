@@ -48,5 +48,5 @@ def test_all_fmus_and_two_instances_in_one_process():
     assert out["a"] != out["b"]  # independent instances
     assert out["a"][2] > 0 > out["b"][2] or out["a"][2] < 0 < out["b"][2]
     assert max(map(abs, out["plant"] + out["type1"])) < 1e-12  # hovering
-    assert out["controller"][4] is False and out["controller"][3] > 0
+    assert not out["controller"][4] and out["controller"][3] > 0
     assert out["reference"] == [10.0, 8.0, 1.0471975511965976]
