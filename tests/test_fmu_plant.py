@@ -203,3 +203,23 @@ def test_other_plants_match_scipy(name, inputs, n_states):
         assert [float(v.start) for v in inst.model_description.modelVariables if v.name in inputs] == list(hover)
     finally:
         inst.free()
+
+
+def test_error_vs_substep_is_fourth_order():
+    """The table of fmu_src/README.md: open-loop error after 2 s vs max_step (run with -s to print)."""
+    vehicle = Vehicle(VehicleParams())
+    ref = solve_ivp(lambda t, x: vehicle.state_derivative(x, U), (0.0, 2.0), X0, method="DOP853",
+                    rtol=1e-13, atol=1e-13).y[:, -1]
+    errors = {}
+    for max_step in (1e-2, 5e-3, 2e-3, 1e-3, 5e-4):
+        inst = Instance("OmniMavPlant", f"max_step={max_step}")
+        try:
+            inst.initialize({**dict(zip(STARTS, X0)), "f[1]": U[0], "u_Ns": U[1], "u_Nd": U[2], "max_step": max_step})
+            for _ in range(200):
+                inst.step(0.01)
+            errors[max_step] = np.abs(np.array(inst.get(STATES)) - ref).max()
+        finally:
+            inst.free()
+        print(f"max_step {max_step:g} s: max state error after 2 s {errors[max_step]:.2e}")
+    assert errors[1e-3] < 1e-6
+    assert 10 < errors[1e-3] / errors[5e-4] < 25  # fourth order: 16
