@@ -100,7 +100,7 @@ def check_connections(connections: Iterable[Connection], fmus: Mapping[str, FmuI
                 ends.append(None)
                 continue
             if v.causality != want:
-                problems.append(f"{c}: {comp}.{var} is a {v.causality}, the {role} of a connection must be an {want}")
+                problems.append(f"{c}: {comp}.{var} has causality {v.causality}, the {role} of a connection must be an {want}")
             if v.type not in SUPPORTED_TYPES:
                 problems.append(f"{c}: {comp}.{var} has unsupported type {v.type}")
             ends.append(v)

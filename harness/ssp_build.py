@@ -68,8 +68,8 @@ def closed_loop_values(spec: ClosedLoopSpec, scenario: str) -> dict:
             **scenario_values(scenario, params)}
 
 
-def build(spec: ClosedLoopSpec, dist: Path) -> Path:
-    """Write ``dist/<spec.name>.ssp``."""
+def build(spec: ClosedLoopSpec, dist: Path, out_dir: Path | None = None) -> Path:
+    """Write ``<out_dir>/<spec.name>.ssp`` from the FMUs in ``dist`` (``out_dir`` defaults to ``dist``)."""
     fmus = spec.fmus(dist)
     missing = [str(p) for p in fmus.values() if not p.is_file()]
     if missing:
@@ -77,7 +77,7 @@ def build(spec: ClosedLoopSpec, dist: Path) -> Path:
     connections = closed_loop_connections(fmus)
     base = closed_loop_values(spec, "sim1")
     variants = {name: closed_loop_values(spec, name) for name in SCENARIO_NAMES if name != "sim1"}
-    return write_ssp(dist / f"{spec.name}.ssp", spec.name, fmus, connections, base, "sim1", variants,
+    return write_ssp(Path(out_dir or dist) / f"{spec.name}.ssp", spec.name, fmus, connections, base, "sim1", variants,
                      stop_time=get_scenario("sim1", spec.params()).stop_time, step_size=DEFAULT_STEP,
                      description=spec.description)
 
