@@ -9,6 +9,7 @@ current z, whenever an input changes.
 """
 from __future__ import annotations
 
+from collections.abc import Callable
 from functools import lru_cache
 from typing import Any, ClassVar
 
@@ -126,15 +127,18 @@ class ControllerSlave(TableSlave):
         return self.cached
 
     def output(self, name: str) -> Any:
-        if name in self.output_names[:2]:
-            z = self.z if self.z is not None else self._build().initial_state()
-            return z[self.output_names.index(name)]
-        out = self.evaluation()
+        return self.output_reader(name)()
+
+    def output_reader(self, name: str) -> Callable[[], Any]:
+        outputs = ModelConfig(2, 2, self.OPTION).input_names()
+        if name in outputs[:2]:
+            index = outputs.index(name)
+            return lambda: (self.z if self.z is not None else self._build().initial_state())[index]
         if name == "condition":
-            return out.condition
+            return lambda: self.evaluation().condition
         if name == "singular":
-            return out.singular
-        return out.u[2]
+            return lambda: self.evaluation().singular
+        return lambda: self.evaluation().u[2]
 
     def step(self, t: float, h: float) -> bool:
         out = self.evaluation()

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 from functools import lru_cache
+from collections.abc import Callable
 from typing import Any, ClassVar
 
 import numpy as np
@@ -142,12 +143,13 @@ class PlantSlave(TableSlave):
         self.x = np.array([self.values[start_parameter(n)] for n in self.state_names])
 
     def output(self, name: str) -> Any:
+        return self.output_reader(name)()
+
+    def output_reader(self, name: str) -> Callable[[], Any]:
         if name == "clamp_count":
-            return self.clamp_count
-        index = self.state_names.index(name)
-        if self.x is None:
-            return self.values[start_parameter(name)]
-        return self.x[index]
+            return lambda: self.clamp_count
+        index, start = state_names(self.config()).index(name), start_parameter(name)
+        return lambda: self.values[start] if self.x is None else self.x[index]
 
     def step(self, t: float, h: float) -> bool:
         command = [self.values[n] for n in self.input_names]

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import fields
+from collections.abc import Callable
 from functools import lru_cache
 from typing import Any
 
@@ -53,7 +54,6 @@ class ReferenceSlave(TableSlave):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
-        self.names = [v.name for v in self.variables() if v.causality == "output"]
         self.reference: Reference | None = None
         self.cached: tuple[float, np.ndarray] | None = None
 
@@ -68,10 +68,18 @@ class ReferenceSlave(TableSlave):
         self.cached = None
 
     def output(self, name: str) -> Any:
-        if self.cached is None or self.cached[0] != self.time:
-            reference = self.reference if self.reference is not None else self._build()
-            self.cached = (self.time, reference.evaluate(self.time).ravel())
-        return self.cached[1][self.names.index(name)]
+        return self.output_reader(name)()
+
+    def output_reader(self, name: str) -> Callable[[], Any]:
+        index = [v.name for v in self.variables() if v.causality == "output"].index(name)
+
+        def read() -> float:
+            if self.cached is None or self.cached[0] != self.time:
+                reference = self.reference if self.reference is not None else self._build()
+                self.cached = (self.time, reference.evaluate(self.time).ravel().tolist())
+            return self.cached[1][index]
+
+        return read
 
     def step(self, t: float, h: float) -> bool:
         if not math.isfinite(t + h):

@@ -120,11 +120,12 @@ class TableSlave(Fmi2Slave):
         getter: Callable[[], Any]
         setter: Callable[[Any], None]
         if var.causality == "output":
-            getter = lambda n=var.name: self._read_output(n)  # noqa: E731
+            getter = self._safe_reader(var.name, self.output_reader(var.name))
             setter = lambda value, n=var.name: self.error(f"{n} is an output and cannot be set")  # noqa: E731
         else:
             getter = lambda n=var.name: self.values[n]  # noqa: E731
-            setter = lambda value, n=var.name: self._write(n, value)  # noqa: E731
+            setter = self._input_setter(var) if var.causality == "input" and var.type == "Real" else (
+                lambda value, n=var.name: self._write(n, value))
         initial = None if var.initial is None else Fmi2Initial[var.initial]
         start = var.start if var.causality != "output" or var.initial == "exact" else None
         self.register_variable(kind(
@@ -167,13 +168,39 @@ class TableSlave(Fmi2Slave):
         self.values[name] = value
         self.changed(name)
 
-    def _read_output(self, name: str) -> Any:
-        try:
-            return self.output(name)
-        except Exception as exc:  # noqa: BLE001  (reported to the host, never raised into PythonFMU)
-            self.error(f"cannot compute output {name}: {exc!r}")
-            var = self.table[name]
-            return math.nan if var.type == "Real" else var.start
+    def _input_setter(self, var: Var) -> Callable[[Any], None]:
+        """Setter of a Real input: the hot path of every exchange (finite values stored at once)."""
+        name, values, changed = var.name, self.values, self.changed
+
+        def set_input(value: Any) -> None:
+            try:
+                finite = value - value == 0.0  # False for NaN and +-inf
+            except TypeError:
+                finite = False
+            if finite:
+                values[name] = float(value)
+                changed(name)
+            else:
+                self._write(name, value)  # reports the error
+
+        return set_input
+
+    def _safe_reader(self, name: str, reader: Callable[[], Any]) -> Callable[[], Any]:
+        """``reader`` that reports an exception as an error log instead of raising into PythonFMU."""
+
+        def read() -> Any:
+            try:
+                return reader()
+            except Exception as exc:  # noqa: BLE001  (reported to the host, never raised into PythonFMU)
+                self.error(f"cannot compute output {name}: {exc!r}")
+                var = self.table[name]
+                return math.nan if var.type == "Real" else var.start
+
+        return read
+
+    def output_reader(self, name: str) -> Callable[[], Any]:
+        """A function returning output ``name`` now (override for a faster one than :meth:`output`)."""
+        return lambda: self.output(name)
 
     def changed(self, name: str) -> None:
         """Hook: parameter or input ``name`` was set (e.g. to drop cached algebraic outputs)."""
@@ -244,7 +271,8 @@ class TableSlave(Fmi2Slave):
 
     def _set_fmu_state(self, state: dict[str, Any]) -> None:
         try:
-            self.values = dict(state["values"])
+            self.values.clear()  # in place: the input setters hold this dict
+            self.values.update(state["values"])
             self.time = state["time"]
             self.initialized = state["initialized"]
             self.failed = state["failed"]
