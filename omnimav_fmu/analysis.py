@@ -52,6 +52,19 @@ Zero dynamics (Type 2, N = 2, option 2)
     at rest there. :func:`zero_dynamics_point` solves y'' = 0, y''' = 0 for the rest of the
     extended state (theta_2, theta_2', u_1, u_Ns, u_1', u_Ns') given eta = (theta_1, theta_1'),
     and y'''' = 0 for the inputs w; :func:`zero_dynamics_field` returns (theta_1', theta_1'').
+
+What the computation finds where it differs from the paper (the tests pin each):
+
+* det F_a = k u_Ns cos(theta_1) with one constant k > 0 for option 2 (DESIGN.md's sign of u_Nd);
+  the paper's -l_3 c_4 u_Ns / (l_2 c_4^2 + l_1) is the form of det D of the extended system.
+* Option 2: the plant's decoupling matrix has rank 1, not 2, at phi_d = +-90 deg (both thrust
+  lines pass through the body's CoM). Option 1 (servo): it has rank 2 at equilibria but 3 at
+  nearby states (the tau_a column of the reaction), like Type 1, and the extended system has
+  relative degrees (2, 4, 2): no vector relative degree.
+* The zero dynamics are those of link 1 as a damped pendulum about its joint, fixed in space
+  because the body is at rest: theta_1'' = -(m_p g c sin(phi_d + theta_1) + b_f theta_1') /
+  (I_p + m_p c^2); not the paper's rational form ZD2, and with b_f = 0 a conservative pendulum
+  (marginally stable), not ZD1.
 """
 from __future__ import annotations
 

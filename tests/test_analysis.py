@@ -204,7 +204,11 @@ def test_type2_plant_decoupling(type2):
     if type2.config.option == 2:
         np.testing.assert_allclose(D, an.paper_plant_decoupling_matrix(type2, x[:5]), atol=1e-14)
         assert np.abs(D[:, 2]).max() < 1e-12
+        for phi in (-90.0, 90.0):  # both thrust lines through the body's CoM
+            assert an.numerical_rank(an.plant_decoupling_matrix(type2, equilibrium_state(type2, phi)[1])) == 1
+        assert an.numerical_rank(an.plant_decoupling_matrix(type2, an.nearby_state(type2, 0.5))) == 2
     else:
+        assert an.numerical_rank(an.plant_decoupling_matrix(type2, an.nearby_state(type2, 0.5))) == 3
         lighter = Vehicle(type2.params.with_values(I_p=type2.params.I_p / 10))
         column = an.plant_decoupling_matrix(type2, x)[:, 2]
         light_column = an.plant_decoupling_matrix(lighter, x)[:, 2]
