@@ -36,9 +36,10 @@ def plot_pose(result: Result, path: Path, title: str = "") -> Path:
         if ref in result:
             ax1.plot(t, result[ref], "--", color=line.get_color(), lw=1, label=f"{label}_ref")
     ax1.set_ylabel("position [m]")
-    ax2.plot(t, [math.degrees(v) for v in result["plant.phi"]], label="phi")
+    line, = ax2.plot(t, [math.degrees(v) for v in result["plant.phi"]], label="phi")
     if "reference.phi_ref" in result:
-        ax2.plot(t, [math.degrees(v) for v in result["reference.phi_ref"]], "--", lw=1, label="phi_ref")
+        ax2.plot(t, [math.degrees(v) for v in result["reference.phi_ref"]], "--", color=line.get_color(), lw=1,
+                 label="phi_ref")
     ax2.set_ylabel("body angle [deg]")
     for c in _indexed(result, "plant", "theta"):
         ax3.plot(t, [math.degrees(v) for v in result[c]], label=c.split(".", 1)[1])
