@@ -62,7 +62,7 @@ def angle_arc(ax, centre: np.ndarray, radius: float, start: float, end: float, l
 
 
 def draw_vehicle(ax, params: VehicleParams, geo: Geometry, thrusts: np.ndarray | None = None,
-                 thrust_scale: float = ARROW_SCALE, alpha: float = 1.0) -> list:
+                 thrust_scale: float = ARROW_SCALE, alpha: float = 1.0, size: float = 1.0) -> list:
     """Draw body, links, joints, link CoMs, propellers and thrust arrows of one configuration.
 
     Parameters
@@ -79,6 +79,8 @@ def draw_vehicle(ax, params: VehicleParams, geo: Geometry, thrusts: np.ndarray |
         Arrow length per newton [m/N].
     alpha
         Opacity of everything drawn.
+    size
+        Factor on line widths and marker sizes (points), for small-scale views such as animations.
 
     Returns
     -------
@@ -88,31 +90,33 @@ def draw_vehicle(ax, params: VehicleParams, geo: Geometry, thrusts: np.ndarray |
     artists = []
     n = params.n_links
     body_pts = np.vstack([geo.joints, geo.joints[:1]]) if n > 2 else geo.joints
-    artists += ax.plot(body_pts[:, 0], body_pts[:, 1], color=BODY_COLOR, lw=6, solid_capstyle="round",
+    artists += ax.plot(body_pts[:, 0], body_pts[:, 1], color=BODY_COLOR, lw=6 * size, solid_capstyle="round",
                        alpha=alpha, zorder=2)
     for j in geo.joints:
-        artists += ax.plot([geo.body[0], j[0]], [geo.body[1], j[1]], color=BODY_COLOR, lw=6,
+        artists += ax.plot([geo.body[0], j[0]], [geo.body[1], j[1]], color=BODY_COLOR, lw=6 * size,
                            solid_capstyle="round", alpha=alpha, zorder=2)
-    artists += ax.plot(*geo.body, "o", ms=11, mfc="white", mec=BODY_COLOR, mew=2.5, alpha=alpha, zorder=5)
+    artists += ax.plot(*geo.body, "o", ms=11 * size, mfc="white", mec=BODY_COLOR, mew=2.5 * size, alpha=alpha,
+                       zorder=5)
     perp = np.stack([geo.axes[:, 1], -geo.axes[:, 0]], axis=-1)  # e_i rotated by -90 deg
     for i in range(n):
         color = LINK_COLORS[i % len(LINK_COLORS)]
         seg = np.vstack([geo.link_coms[i], geo.propellers[i]])
-        artists += ax.plot(seg[:, 0], seg[:, 1], color=color, lw=3.5, alpha=alpha, zorder=3)
-        artists += ax.plot(*geo.joints[i], "o", ms=8, color="black", mfc="white", mew=2, alpha=alpha, zorder=6)
-        artists += ax.plot(*geo.link_coms[i], "o", ms=7, color=color, alpha=alpha, zorder=6)
+        artists += ax.plot(seg[:, 0], seg[:, 1], color=color, lw=3.5 * size, alpha=alpha, zorder=3)
+        artists += ax.plot(*geo.joints[i], "o", ms=8 * size, color="black", mfc="white", mew=2 * size, alpha=alpha,
+                           zorder=6)
+        artists += ax.plot(*geo.link_coms[i], "o", ms=7 * size, color=color, alpha=alpha, zorder=6)
         module = params.vehicle_type == 2 and i == n - 1 and params.option == 2
         centres = ([geo.propellers[i] + s * params.a11 * perp[i] for s in (-1.0, 1.0)] if module
                    else [geo.propellers[i]])
         half = 0.09 if module else 0.15
         for c in centres:
             blade = np.vstack([c - half * perp[i], c + half * perp[i]])
-            artists += ax.plot(blade[:, 0], blade[:, 1], color=color, lw=4, solid_capstyle="round",
+            artists += ax.plot(blade[:, 0], blade[:, 1], color=color, lw=4 * size, solid_capstyle="round",
                                alpha=alpha, zorder=5)
         if thrusts is not None and thrusts[i] > 0:
             tip = geo.propellers[i] + thrust_scale * thrusts[i] * geo.axes[i]
-            patch = FancyArrowPatch(tuple(geo.propellers[i]), tuple(tip), arrowstyle="-|>", mutation_scale=14,
-                                    color=THRUST_COLOR, lw=2.2, alpha=alpha, zorder=7, shrinkA=0, shrinkB=0)
+            patch = FancyArrowPatch(tuple(geo.propellers[i]), tuple(tip), arrowstyle="-|>", mutation_scale=14 * size,
+                                    color=THRUST_COLOR, lw=2.2 * size, alpha=alpha, zorder=7, shrinkA=0, shrinkB=0)
             ax.add_patch(patch)
             artists.append(patch)
     return artists
