@@ -96,6 +96,7 @@ def run(args: argparse.Namespace) -> int:
     if not args.no_plots and len(result.time) > 1:
         for path in _plots(result, out_dir, args.scenario, scenario.description):
             print(f"  figure:  {path}")
+    print(f"  animate: .venv/bin/omnimav animate {csv_path}   (a GIF of the run)")
     if not result.ok:
         print(f"omnimav simulate: run failed: {result.message}", file=sys.stderr)
         return 1
