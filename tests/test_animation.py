@@ -102,6 +102,7 @@ def sim1_csv(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("sim1")
     done = _omnimav("simulate", "sim1", "--out", str(out), "--no-plots", "--quiet", timeout=300)
     assert done.returncode == 0, done.stderr
+    assert f"omnimav animate {out / 'sim1.csv'}" in done.stdout  # the summary tells how to animate
     return out / "sim1.csv"
 
 
