@@ -12,7 +12,13 @@ names; compute the exchange order; instantiate every FMU; set up the experiment;
 values and parameters; enter initialisation mode, exchange the initial values, exit it; then at
 every communication point t_k exchange (by stages), record, and step every FMU from t_k to
 t_{k+1}. A Warning status is logged; Discard, Error or Fatal stop the run, the result keeps
-the rows so far and says which FMU failed, when and how. The instances are always freed.
+the rows so far and says which FMU failed, when and how. The instances are always freed
+(terminated first unless they failed with Error; after Fatal FMI 2.0 allows no call at all).
+
+What is recorded: every output of every FMU (``component.variable``), which includes every
+connected variable: a connected input holds its source's value, which is recorded under the
+source's name exactly as it was handed on (so with Jacobi ``controller.u_Nd`` is the value the
+plant received, computed from the previous step's inputs).
 """
 from __future__ import annotations
 
