@@ -8,9 +8,9 @@ from __future__ import annotations
 import argparse
 import sys
 
-from . import cmd_analyze, cmd_animate, cmd_docs, cmd_simulate
+from . import cmd_analyze, cmd_animate, cmd_docs, cmd_simulate, cmd_robustness
 
-COMMANDS: tuple = (cmd_simulate, cmd_analyze, cmd_docs, cmd_animate)
+COMMANDS: tuple = (cmd_simulate, cmd_analyze, cmd_docs, cmd_animate, cmd_robustness)
 
 
 def build_parser() -> argparse.ArgumentParser:
