@@ -81,7 +81,7 @@ def open_client(workers: int | None = None, scheduler: str | None = None, ssp: s
         client = Client(scheduler)
     else:
         n = workers if workers is not None else default_workers()
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
                                silence_logs=logging.WARNING if quiet else logging.INFO)
         client = Client(cluster)
     try:

@@ -1,0 +1,119 @@
+"""Scaling of the robustness studies on dask.distributed.
+
+1. Throughput (probes per second) of the same batch of Monte Carlo samples on a LocalCluster of
+   1 worker and of 2 workers, measured in one run; the target on a 2-core machine is a ratio
+   >= 1.8. Cluster start-up and FMU loading are left out (each cluster is warmed up first:
+   every worker loads the FMUs once through the FmuCache plugin and runs one probe).
+2. Growth of a Monte Carlo study's wall time with its number of samples (default 10, 30, 100;
+   ``--sizes 10 100 1000`` for the full range), on one cluster, each study from scratch.
+
+Usage::
+
+    .venv/bin/python benchmarks/bench_studies.py                 # default horizon (3 laps, h = 10 ms)
+    .venv/bin/python benchmarks/bench_studies.py --batch 24 --sizes 10 100 1000
+    .venv/bin/python benchmarks/bench_studies.py --json results/bench_studies.json
+
+The machine's load average is printed with the numbers: other processes sharing the cores lower
+the 2-worker throughput first.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import tempfile
+import time
+from pathlib import Path
+
+from harness.robustness import core, montecarlo
+from harness.robustness.cluster import TaskRunner, open_client
+
+#: Ranges of the benchmark's samples (the order of the paper's: masses tight, the rest loose).
+RANGES = {"a": (-0.2, 0.2), "c": (-0.1, 1.0), "m_p": (-0.03, 0.03), "m_b": (-0.03, 0.03), "b_f": (-0.3, 0.3),
+          "I_p": (-0.9, 2.0), "I_b": (-0.9, 9.0)}
+
+
+def _warm(client, config: core.StudyConfig, workers: int) -> None:
+    runner = TaskRunner(client, progress=False)
+    for i in range(2 * workers):
+        runner.submit(i, core.simulate, config, {}, key=f"warm-{i}-{id(runner)}")
+    for _, _, error in runner:
+        if error is not None:
+            raise RuntimeError(f"warm-up probe failed: {error}")
+
+
+def throughput(workers: int, batch: int, config: core.StudyConfig, seed: int = 11) -> dict:
+    """Probes per second of ``batch`` samples on a fresh LocalCluster of ``workers`` processes."""
+    with open_client(workers=workers, ssp=config.ssp) as client:
+        client.wait_for_workers(workers, timeout=120)
+        _warm(client, config, workers)
+        runner = TaskRunner(client, progress=False)
+        start = time.perf_counter()
+        for i in range(batch):
+            runner.submit(i, core.simulate, config, montecarlo.sample_deltas(RANGES, seed, i), key=f"tp-{i}-{id(runner)}")
+        pids, errors = set(), 0
+        for _, value, error in runner:
+            errors += error is not None
+            if value is not None:
+                pids.add(value["pid"])
+        wall = time.perf_counter() - start
+    return {"workers": workers, "batch": batch, "wall": wall, "throughput": batch / wall, "processes": len(pids),
+            "errors": errors}
+
+
+def growth(sizes: list[int], config: core.StudyConfig, workers: int | None) -> list[dict]:
+    """Wall time of Monte Carlo studies of each size (one cluster, each study from scratch)."""
+    out = []
+    with open_client(workers=workers, ssp=config.ssp) as client:
+        n_workers = len(client.scheduler_info()["workers"])
+        _warm(client, config, n_workers)
+        for n in sizes:
+            directory = Path(tempfile.mkdtemp(prefix="bench-mc-"))
+            try:
+                start = time.perf_counter()
+                result = montecarlo.run_montecarlo(client, config, RANGES, n, seed=1, out_dir=directory,
+                                                   resume=False, progress=False)
+                wall = time.perf_counter() - start
+            finally:
+                shutil.rmtree(directory, ignore_errors=True)
+            out.append({"samples": n, "workers": n_workers, "wall": wall, "per_sample": wall / n,
+                        "completed": result.counts()["completed"]})
+            print(f"  {n:5d} samples: {wall:7.1f} s ({wall / n * 1e3:.0f} ms a sample)", flush=True)
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run both measurements and print them (and write JSON if asked)."""
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--batch", type=int, default=16, help="samples of the throughput batch (default 16)")
+    p.add_argument("--sizes", type=int, nargs="+", default=[10, 30, 100], help="Monte Carlo sizes (default 10 30 100)")
+    p.add_argument("--laps", type=int, default=core.StudyConfig.laps)
+    p.add_argument("--step", type=float, default=core.StudyConfig.step)
+    p.add_argument("--workers", type=int, default=None, help="workers of the growth study (default: one per CPU)")
+    p.add_argument("--skip-growth", action="store_true")
+    p.add_argument("--json", type=Path, default=None, help="also write the numbers there")
+    args = p.parse_args(argv)
+    config = core.StudyConfig(laps=args.laps, step=args.step)
+    print(f"circle, {config.laps} laps ({config.stop_time:.1f} s), h = {config.step:g} s; "
+          f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f}", flush=True)
+    one = throughput(1, args.batch, config)
+    two = throughput(2, args.batch, config)
+    ratio = two["throughput"] / one["throughput"]
+    for r in (one, two):
+        print(f"  {r['workers']} worker(s): {r['batch']} samples in {r['wall']:.2f} s = {r['throughput']:.2f} samples/s "
+              f"({r['processes']} processes)", flush=True)
+    print(f"  speed-up 2 vs 1 workers: {ratio:.2f}x (target >= 1.8x); load average now {os.getloadavg()[0]:.2f}",
+          flush=True)
+    report = {"config": config.to_dict(), "throughput": [one, two], "ratio": ratio}
+    if not args.skip_growth:
+        print("Monte Carlo growth:", flush=True)
+        report["growth"] = growth(args.sizes, config, args.workers)
+    if args.json is not None:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(report, indent=1) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,175 @@
+"""Robustness studies on dask.distributed: replay of the worst case, a killed worker, FMU errors,
+resuming, bisection. Short horizons (2 laps), h = 10 ms, a 2-worker LocalCluster."""
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+
+import pytest
+
+from harness.robustness import core, montecarlo, ranges
+from harness.robustness.bisection import Bisection
+from harness.robustness.cluster import TaskRunner, open_client
+from harness.robustness.store import JsonLines
+
+CONFIG = core.StudyConfig(laps=2, step=0.01)
+#: Small ranges: masses +-3 % (they matter), the rest a little.
+RANGES = {"a": (-0.1, 0.1), "c": (-0.1, 0.1), "m_p": (-0.03, 0.03), "m_b": (-0.03, 0.03), "b_f": (-0.2, 0.2),
+          "I_p": (-0.5, 0.5), "I_b": (-0.5, 0.5)}
+
+
+@pytest.fixture(scope="module")
+def client():
+    if not os.path.isfile(CONFIG.ssp):
+        pytest.skip("dist/ClosedLoop.ssp not built (run ./build.sh)")
+    with open_client(workers=2, ssp=CONFIG.ssp) as c:
+        c.wait_for_workers(2, timeout=60)
+        yield c
+
+
+def test_worst_case_resimulated_alone_gives_the_saved_errors(client, tmp_path):
+    result = montecarlo.run_montecarlo(client, CONFIG, RANGES, 6, seed=3, out_dir=tmp_path, progress=False)
+    assert sorted(result.records) == list(range(6))
+    assert all(r["status"] == "ok" for r in result.records.values())
+    worst = result.worst["pos"]
+    assert worst["result"]["e_pos"] == max(r["result"]["e_pos"] for r in result.records.values())
+    again = {"id": worst["id"], "result": core.fresh_run(CONFIG, worst["deltas"])}  # this process, a new master run
+    for _, name, _ in montecarlo.WORST:
+        assert abs(montecarlo.metric(again, name) - montecarlo.metric(worst, name)) <= 1e-9, name
+    # and the worst phi case, replayed on the cluster by the study's own replay
+    replays = montecarlo.replay_worst(client, CONFIG, result)
+    assert set(replays) == set(result.worst)
+    assert max(v["replay_diff"] for v in replays.values()) <= 1e-9
+    nominal = core.simulate(CONFIG)
+    assert worst["result"]["e_pos"] > nominal["e_pos"]  # the perturbations do matter
+
+
+def test_killed_worker_study_still_completes_with_every_sample(client, tmp_path):
+    killed = []
+    pids = client.run(os.getpid)  # {worker address: process id}
+
+    def kill_one(record):
+        if killed:
+            return
+        busy = [w for w, keys in client.processing().items() if keys and w in pids]
+        if busy:
+            killed.append(busy[0])
+            os.kill(pids[busy[0]], signal.SIGKILL)  # the worker process dies mid-sample
+
+    n = 8
+    result = montecarlo.run_montecarlo(client, CONFIG, RANGES, n, seed=5, out_dir=tmp_path, progress=False,
+                                       on_record=kill_one)
+    assert killed, "no worker was busy to kill"
+    assert sorted(result.records) == list(range(n))
+    saved = list(JsonLines(tmp_path / montecarlo.SAMPLES_FILE))
+    assert sorted(r["id"] for r in saved) == list(range(n))  # every sample saved exactly once
+    assert all(r["status"] == "ok" and r["result"]["completed"] for r in saved)
+    client.wait_for_workers(2, timeout=60)  # the nanny restarted the killed worker
+    assert killed[0] not in client.scheduler_info()["workers"]
+
+
+def test_fmu_error_in_a_sample_is_recorded_and_the_study_goes_on(client, tmp_path):
+    # m_b down to -160 %: a negative body mass, which the plant FMU refuses at initialisation
+    bad_ranges = dict(RANGES, m_b=(-1.6, 0.0))
+    n = 6
+    result = montecarlo.run_montecarlo(client, CONFIG, bad_ranges, n, seed=1, out_dir=tmp_path, progress=False)
+    assert sorted(result.records) == list(range(n))
+    negative = {i for i, r in result.records.items() if r["deltas"]["m_b"] < -1.0}
+    assert 0 < len(negative) < n, "the seed should give both kinds of samples"
+    for i, r in result.records.items():
+        if i in negative:
+            assert r["status"] == "fmu-error"
+            assert "m_b" in r["error"] and "fmi2ExitInitializationMode" in r["error"]
+            assert not r["result"]["completed"]
+        else:
+            assert r["status"] == "ok" and r["result"]["completed"]
+    assert result.counts()["fmu-error"] == len(negative)
+    assert result.worst["pos"]["id"] not in negative
+
+
+class Interrupted(Exception):
+    pass
+
+
+def test_interrupted_study_resumes_from_its_saved_samples(client, tmp_path):
+    n, stop_after = 6, 3
+
+    def interrupt(record):
+        if len(list(JsonLines(tmp_path / montecarlo.SAMPLES_FILE))) >= stop_after:
+            raise Interrupted
+
+    with pytest.raises(Interrupted):
+        montecarlo.run_montecarlo(client, CONFIG, RANGES, n, seed=7, out_dir=tmp_path, progress=False,
+                                  on_record=interrupt)
+    path = tmp_path / montecarlo.SAMPLES_FILE
+    before = path.read_bytes()
+    first = [r["id"] for r in JsonLines(path)]
+    assert len(first) == stop_after
+    with path.open("ab") as f:  # a line cut off by a kill mid-write
+        f.write(b'{"id": 99, "stat')
+    result = montecarlo.run_montecarlo(client, CONFIG, RANGES, n, seed=7, out_dir=tmp_path, progress=False)
+    assert sorted(result.computed) == sorted(set(range(n)) - set(first))  # nothing saved was recomputed
+    assert path.read_bytes().startswith(before)
+    ids = [r["id"] for r in JsonLines(path)]
+    assert sorted(ids) == list(range(n))
+    # the same samples as an uninterrupted study would draw
+    for i, r in result.records.items():
+        assert r["deltas"] == montecarlo.sample_deltas(RANGES, 7, i)
+    # other settings refuse to mix with these samples
+    with pytest.raises(ValueError, match="other settings"):
+        montecarlo.run_montecarlo(client, CONFIG, RANGES, n, seed=8, out_dir=tmp_path, progress=False)
+
+
+def test_a_failing_task_is_retried_then_recorded_as_failed(client):
+    runner = TaskRunner(client, retries=1, progress=False)
+    runner.submit("bad", core.simulate, CONFIG, {"g": 0.1})  # g is not perturbable: ValueError in the task
+    runner.submit("good", core.plant_parameters, {"m_b": 0.1})
+    out = {tag: (value, error) for tag, value, error in runner}
+    assert out["bad"][0] is None and out["bad"][1].startswith("ValueError: not perturbable: g")
+    assert out["good"] == ({"plant.m_b": 5.5}, None)
+
+
+def test_ranges_bisection_finds_a_verified_boundary(client, tmp_path):
+    searches = ranges.run_ranges(client, CONFIG, ["m_b", "I_b"], resolution=0.01, cap_plus=0.2,
+                                 cap_minus={"m_b": 0.2, "I_b": 0.5}, progress=False,
+                                 probes_file=tmp_path / "p.jsonl")
+    plus = searches["m_b"]["+"]
+    assert not plus.capped and 0.0 < plus.value < 0.2
+    assert plus.hi - plus.value <= 0.01
+    good = {x: ok for x, ok, _ in plus.probes}
+    assert good[plus.hi] is False and (plus.value == 0.0 or good[plus.value] is True)
+    assert searches["I_b"]["+"].capped and searches["I_b"]["-"].capped
+    rows = ranges.table_rows(searches, (CONFIG.pos_bound, CONFIG.phi_bound))
+    csv_path, md_path = ranges.write_tables(rows, CONFIG, tmp_path)
+    assert "m_b" in md_path.read_text() and csv_path.is_file()
+    assert len(list(JsonLines(tmp_path / "p.jsonl"))) == sum(len(b.probes) for p in searches.values() for b in p.values())
+
+
+def test_bisection_alone():
+    boundary = 0.3737
+    b = Bisection("x", 0.0, 9.0, 1e-3)
+    while (x := b.next_value()) is not None:
+        b.update(x, x <= boundary)
+    assert boundary - 1e-3 <= b.value <= boundary < b.hi and not b.capped
+    assert len(b.probes) <= b.expected_probes()
+    c = Bisection("y", 0.0, 9.0, 1e-3)
+    c.update(c.next_value(), True)
+    assert c.done and c.capped and c.value == 9.0
+    g = Bisection("z", 1e-3, 1e3, 1e-3, geometric=True)
+    while (x := g.next_value()) is not None:
+        g.update(x, x <= 2.5)
+    assert 2.5 / 1.001 <= g.value <= 2.5
+
+
+def test_store_skips_a_cut_off_line(tmp_path):
+    store = JsonLines(tmp_path / "s.jsonl")
+    store.append({"id": 0, "x": math.nan})
+    with store.path.open("ab") as f:
+        f.write(b'{"id": 1')
+    assert [r["id"] for r in store] == [0]
+    assert store.repair() == len(b'{"id": 1')
+    store.append({"id": 2})
+    assert [r["id"] for r in store] == [0, 2]
+    assert math.isnan(next(iter(store))["x"])
