@@ -68,6 +68,7 @@ def simulate_sampled(
     stop_time: float,
     max_step: float = 1e-3,
     disturbance: Disturbance = no_disturbance,
+    z0: ArrayLike | None = None,
 ) -> ClosedLoopResult:
     """Sampled-data closed loop with communication step ``step`` (see module docstring).
 
@@ -76,19 +77,21 @@ def simulate_sampled(
     plant, controller, reference
         The three roles; the controller's model may differ from the plant.
     x0
-        Initial plant state; the compensator starts at ``controller.initial_state()``.
+        Initial plant state.
     step, stop_time
         Communication step and horizon [s]; ``stop_time`` must be a whole number of steps.
     max_step
         Longest RK4 sub-step of the plant's integrator [s].
     disturbance
         d(t), sampled at t_k and held over the step.
+    z0
+        Initial compensator state; default ``controller.initial_state()`` (hover thrusts).
     """
     n_steps = int(round(stop_time / step))
     if n_steps < 1 or abs(n_steps * step - stop_time) > 1e-9 * max(1.0, stop_time):
         raise ValueError(f"stop_time {stop_time!r} must be a positive whole number of steps of {step!r}")
     x = np.array(x0, dtype=float)
-    z = controller.initial_state()
+    z = controller.initial_state() if z0 is None else np.array(z0, dtype=float)
     ts, xs, zs, us, conds = [], [], [], [], []
     failure = ""
     for k in range(n_steps + 1):
@@ -116,14 +119,16 @@ def simulate_continuous(
     rtol: float = 1e-12,
     atol: float = 1e-12,
     disturbance: Disturbance = no_disturbance,
+    z0: ArrayLike | None = None,
 ) -> ClosedLoopResult:
     """Continuous-time closed loop integrated by scipy's DOP853.
 
     The extended state (x, z) obeys x' = plant(x, u(x, z, t)), z' = (z_3, z_4, v_1, v_2). Stops
-    at the first singular configuration (an event), recorded in ``failure``.
+    at the first singular configuration (an event), recorded in ``failure``. The compensator
+    starts at ``z0``, default ``controller.initial_state()`` (hover thrusts).
     """
     n = 2 * plant.n_q
-    z0 = controller.initial_state()
+    z0 = controller.initial_state() if z0 is None else np.asarray(z0, dtype=float)
 
     def rhs(t: float, s: np.ndarray) -> np.ndarray:
         x, z = s[:n], s[n:]

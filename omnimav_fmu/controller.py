@@ -21,7 +21,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .extension import advance_compensator, check_extendable, hover_compensator_state, input_coefficients
+from .extension import (
+    advance_compensator,
+    check_extendable,
+    hover_compensator_state,
+    input_coefficients,
+    output_derivatives,
+)
 from .params import VehicleParams
 from .vehicle import ArrayLike, Vehicle
 
@@ -147,6 +153,34 @@ class FeedbackLinearizingController:
     def initial_state(self) -> np.ndarray:
         """Compensator state at hover of the nominal model: z = (m g/2, m g/2, 0, 0)."""
         return hover_compensator_state(self.vehicle)
+
+    def consistent_state(self, x: ArrayLike, ref: np.ndarray) -> np.ndarray:
+        """Compensator state matched to a measured plant state (a bumpless start).
+
+        The thrusts (u_1, u_Ns) are the least-squares solution of y''(x, u) = y_ref'' and their
+        rates the least-squares solution of y''' = y_ref''' (y'' and y''' are affine in each).
+        At an equilibrium with a set-point reference this is :meth:`initial_state`. Away from
+        one (Sim 2) the hover thrusts leave a large initial e'' which the error dynamics turn
+        into a body swing of several radians, into the singular set cos(theta_1) = 0.
+
+        Parameters
+        ----------
+        x
+            Plant state (q, q'), 10 numbers.
+        ref
+            Reference pose and derivatives at the start, shape (3, 5).
+        """
+        x = np.asarray(x, dtype=float)
+        z = np.zeros(4)
+        for order, pair in ((2, (0, 1)), (3, (2, 3))):
+            base = output_derivatives(self.vehicle, x, z, np.zeros(3))[order - 1]
+            columns = []
+            for k in pair:
+                unit = z.copy()
+                unit[k] += 1.0
+                columns.append(output_derivatives(self.vehicle, x, unit, np.zeros(3))[order - 1] - base)
+            z[list(pair)] += np.linalg.lstsq(np.stack(columns, axis=1), ref[:, order] - base, rcond=None)[0]
+        return z
 
     def evaluate(self, x: ArrayLike, z: ArrayLike, ref: np.ndarray) -> ControllerOutput:
         """The control law at plant state ``x``, compensator state ``z`` and reference ``ref``.
