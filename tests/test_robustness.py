@@ -2,10 +2,10 @@
 resuming, bisection. Short horizons (2 laps), h = 10 ms, a 2-worker LocalCluster."""
 from __future__ import annotations
 
-import json
 import math
 import os
 import signal
+from pathlib import Path
 
 import pytest
 
@@ -44,6 +44,12 @@ def test_worst_case_resimulated_alone_gives_the_saved_errors(client, tmp_path):
     assert max(v["replay_diff"] for v in replays.values()) <= 1e-9
     nominal = core.simulate(CONFIG)
     assert worst["result"]["e_pos"] > nominal["e_pos"]  # the perturbations do matter
+    # every worker instantiated the FMUs once and reset them between its samples
+    per_worker = client.run(core.cached_sessions)
+    assert len(per_worker) == 2
+    assert all(list(v) == [str(Path(CONFIG.ssp).resolve())] for v in per_worker.values())
+    assert sum(runs for v in per_worker.values() for runs in v.values()) >= 6
+    assert max(runs for v in per_worker.values() for runs in v.values()) >= 2
 
 
 def test_killed_worker_study_still_completes_with_every_sample(client, tmp_path):

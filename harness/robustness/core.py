@@ -231,9 +231,10 @@ def close_sessions() -> None:
         _SESSIONS.clear()
 
 
-def cached_sessions() -> int:
-    """Number of sessions cached in this process (for tests and diagnostics)."""
-    return len(_SESSIONS)
+def cached_sessions() -> dict[str, int]:
+    """``{ssp path: runs since the FMUs were instantiated}`` of this process's cached sessions
+    (for tests and diagnostics: ``client.run(cached_sessions)`` shows the reuse on every worker)."""
+    return {key[0]: s.runs for key, s in _SESSIONS.items()}
 
 
 def _quiet() -> None:

@@ -219,6 +219,9 @@ def plot_extremes(series: Mapping[tuple[str, str], dict], rows: list[dict[str, A
         axes[1, col].set_xlabel("t [s]")
         for ax in axes[:, col]:
             ax.set_yscale("log")
+        axes[0, col].set_ylim(bottom=1e-5)
+        axes[1, col].set_ylim(bottom=1e-7)
+        for ax in axes[:, col]:
             ax.grid(True, alpha=0.3)
             ax.legend(fontsize=7)
     fig.tight_layout()
