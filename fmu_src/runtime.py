@@ -14,6 +14,7 @@ Nothing here knows the vehicle: the model lives in the library, the adapters in
 from __future__ import annotations
 
 import math
+import traceback
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, ClassVar
@@ -192,7 +193,7 @@ class TableSlave(Fmi2Slave):
             try:
                 return reader()
             except Exception as exc:  # noqa: BLE001  (reported to the host, never raised into PythonFMU)
-                self.error(f"cannot compute output {name}: {exc!r}")
+                self.error(f"cannot compute output {name}: {exc!r}\n{traceback.format_exc().rstrip()}")
                 var = self.table[name]
                 return math.nan if var.type == "Real" else var.start
 
@@ -223,7 +224,7 @@ class TableSlave(Fmi2Slave):
             self.error(f"invalid parameter: {exc}")
         except Exception as exc:  # noqa: BLE001
             self.failed = True
-            self.error(f"initialisation failed: {exc!r}")
+            self.error(f"initialisation failed: {exc!r}\n{traceback.format_exc().rstrip()}")
 
     def initialize(self) -> None:
         """Build the model from the parameters; raise ValueError naming an invalid parameter."""
@@ -242,7 +243,7 @@ class TableSlave(Fmi2Slave):
         try:
             ok = self.step(float(current_time), float(step_size))
         except Exception as exc:  # noqa: BLE001
-            self.error(f"doStep({current_time!r}, {step_size!r}) failed: {exc!r}")
+            self.error(f"doStep({current_time!r}, {step_size!r}) failed: {exc!r}\n{traceback.format_exc().rstrip()}")
             return False
         if ok:
             self.time = current_time + step_size
@@ -280,4 +281,4 @@ class TableSlave(Fmi2Slave):
             for name in self.values:
                 self.changed(name)
         except Exception as exc:  # noqa: BLE001
-            self.error(f"cannot restore FMU state: {exc!r}")
+            self.error(f"cannot restore FMU state: {exc!r}\n{traceback.format_exc().rstrip()}")
