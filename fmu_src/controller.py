@@ -77,8 +77,9 @@ def controller_variables(option: int) -> tuple[Var, ...]:
     table += [
         Var("condition", "output", "Reciprocal condition number of the column-scaled decoupling matrix D "
             "(1 well conditioned, 0 singular)", depends_on=states, initial_from=ALL_PARAMETERS),
-        Var("singular", "output", "True when D is (numerically) singular: cos(theta_1) -> 0 or u_Ns -> 0; the "
-            "controller then applies a bounded least-squares law and logs a warning", False, type="Boolean",
+        Var("singular", "output", "True when D is (numerically) singular, cos(theta_1) -> 0 or u_Ns -> 0, or the "
+            "state crossed that set since the last step; the controller then logs a warning (and, when D is "
+            "singular, applies a bounded least-squares law)", False, type="Boolean",
             depends_on=states, initial_from=ALL_PARAMETERS),
     ]
     return tuple(table)
@@ -102,7 +103,8 @@ class ControllerSlave(TableSlave):
         self.controller: FeedbackLinearizingController | None = None
         self.z: np.ndarray | None = None
         self.cached = None
-        self.was_singular = False
+        self.was_singular = False  # a warning was logged for the current singular episode
+        self.previous_side: tuple[float, float, float] | None = None  # side of D at the last doStep
 
     def _build(self) -> FeedbackLinearizingController:
         params = library.VehicleParams(2, 2, self.OPTION, **{n: self.values[n] for n in SCALAR_PARAMETERS})
@@ -111,6 +113,7 @@ class ControllerSlave(TableSlave):
     def initialize(self) -> None:
         self.controller = self._build()
         self.z = self.controller.initial_state()
+        self.previous_side = None
         self.cached = None
 
     def changed(self, name: str) -> None:
@@ -123,7 +126,11 @@ class ControllerSlave(TableSlave):
             z = self.z if self.z is not None else controller.initial_state()
             x = np.array([self.values[n] for n in self.state_names])
             ref = np.array([self.values[n] for n in self.reference_names]).reshape(3, 5)
-            self.cached = controller.evaluate(x, z, ref)
+            self.cached = controller.evaluate(x, z, ref, self.previous_side)
+            if self.cached.singular and not self.was_singular:
+                # logged when first computed, so a master that reads `singular` can quote it
+                self.warning(f"singular configuration at t = {self.time!r} s: {self.cached.message}")
+                self.was_singular = True
         return self.cached
 
     def output(self, name: str) -> Any:
@@ -142,9 +149,8 @@ class ControllerSlave(TableSlave):
 
     def step(self, t: float, h: float) -> bool:
         out = self.evaluation()
-        if out.singular and not self.was_singular:
-            self.warning(f"singular configuration at t = {t!r} s: {out.message}")
         self.was_singular = out.singular
+        self.previous_side = out.side
         if not np.all(np.isfinite(out.w)):
             self.error(f"control law gave non-finite w = {out.w.tolist()} at t = {t!r} s")
             return False
@@ -153,11 +159,14 @@ class ControllerSlave(TableSlave):
         return True
 
     def internal_state(self) -> dict[str, Any]:
-        return {"z": None if self.z is None else [float(v) for v in self.z], "was_singular": self.was_singular}
+        return {"z": None if self.z is None else [float(v) for v in self.z], "was_singular": self.was_singular,
+                "previous_side": None if self.previous_side is None else list(self.previous_side)}
 
     def restore_internal_state(self, state: dict[str, Any]) -> None:
         if self.initialized and self.controller is None:
             self.controller = self._build()
         self.z = None if state["z"] is None else np.array(state["z"], dtype=float)
         self.was_singular = bool(state["was_singular"])
+        side = state.get("previous_side")
+        self.previous_side = None if side is None else tuple(float(v) for v in side)
         self.cached = None

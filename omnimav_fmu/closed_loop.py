@@ -94,9 +94,11 @@ def simulate_sampled(
     z = controller.initial_state() if z0 is None else np.array(z0, dtype=float)
     ts, xs, zs, us, conds = [], [], [], [], []
     failure = ""
+    side = None
     for k in range(n_steps + 1):
         t = k * step
-        out = controller.evaluate(x, z, reference.evaluate(t))
+        out = controller.evaluate(x, z, reference.evaluate(t), side)
+        side = out.side
         u, _ = plant.clamp_thrusts(out.u)
         ts.append(t), xs.append(x), zs.append(z), us.append(u), conds.append(out.condition)
         if out.singular:

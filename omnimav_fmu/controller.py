@@ -117,6 +117,11 @@ class ControllerOutput:
         least-squares solution and ``message`` says why.
     message
         Empty, or the reason for the singular flag.
+    side
+        (sign of det D, u_Ns, cos(theta_1)): which side of the singular set det D = 0 the state
+        is on (det D has the sign of cos(theta_1) * u_Ns), and the two quantities whose vanishing
+        makes D singular. Passed back to :meth:`FeedbackLinearizingController.evaluate` as
+        ``previous``, a change of sign flags a crossing of the singular set between two samples.
     """
 
     u: np.ndarray
@@ -125,6 +130,7 @@ class ControllerOutput:
     condition: float
     singular: bool
     message: str
+    side: tuple[float, float, float] = (0.0, math.nan, math.nan)
 
 
 class FeedbackLinearizingController:
@@ -182,7 +188,8 @@ class FeedbackLinearizingController:
             z[list(pair)] += np.linalg.lstsq(np.stack(columns, axis=1), ref[:, order] - base, rcond=None)[0]
         return z
 
-    def evaluate(self, x: ArrayLike, z: ArrayLike, ref: np.ndarray) -> ControllerOutput:
+    def evaluate(self, x: ArrayLike, z: ArrayLike, ref: np.ndarray,
+                 previous: tuple[float, float, float] | None = None) -> ControllerOutput:
         """The control law at plant state ``x``, compensator state ``z`` and reference ``ref``.
 
         Parameters
@@ -193,6 +200,11 @@ class FeedbackLinearizingController:
             Compensator state (u_1, u_Ns, u_1', u_Ns').
         ref
             Reference pose and derivatives, shape (3, 5) (see :mod:`omnimav_fmu.reference`).
+        previous
+            ``side`` of the evaluation at the previous sample, if any. A sampled check of D sees
+            the singular set only if a sample lands in its thin neighbourhood; a trajectory that
+            crosses it between two samples (phi through 90 deg, u_Ns through 0) changes the sign
+            of det D, and that is flagged singular too (with the law of the regular D).
         """
         x = np.asarray(x, dtype=float)
         z = np.asarray(z, dtype=float)
@@ -203,7 +215,11 @@ class FeedbackLinearizingController:
         condition, reason = conditioning(x, z, D)
         w = regularised_solve(D, target) if reason else np.linalg.solve(D, target)
         u = np.array([z[0], z[1], w[2]])
-        return ControllerOutput(u, w, drift[:3].copy(), condition, bool(reason), reason)
+        det = float(np.linalg.det(D)) if not reason else 0.0
+        side = (float(np.sign(det)) if math.isfinite(det) else 0.0, float(z[1]), math.cos(x[3]))
+        if not reason and previous is not None:
+            reason = crossing(previous, side)
+        return ControllerOutput(u, w, drift[:3].copy(), condition, bool(reason), reason, side)
 
     def extended_coefficients(self, x: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Drift y^(1..4) at w = 0, shape (4, 3), and the decoupling matrix D, (3, 3)."""
@@ -233,6 +249,23 @@ def conditioning(x: np.ndarray, z: np.ndarray, D: np.ndarray) -> tuple[float, st
     if not condition >= SINGULAR_RCOND:
         return condition, f"decoupling matrix D is singular (1/cond = {condition:.3g}; {_where(x, z)})"
     return condition, ""
+
+
+def crossing(previous: tuple[float, float, float], side: tuple[float, float, float]) -> str:
+    """Why the state crossed the singular set between two samples (or "" if it did not).
+
+    Parameters
+    ----------
+    previous, side
+        :attr:`ControllerOutput.side` of the earlier and the later evaluation.
+    """
+    if not previous[0] * side[0] < 0:
+        return ""
+    changed = [f"{name} went from {a:.3g}{unit} to {b:.3g}{unit}"
+               for name, unit, a, b in (("u_Ns", " N", previous[1], side[1]), ("cos(theta_1)", "", previous[2], side[2]))
+               if a * b <= 0]
+    what = " and ".join(changed) if changed else "det D changed sign"
+    return f"crossed the singular set of D between two samples: {what}"
 
 
 def _where(x: np.ndarray, z: np.ndarray) -> str:
