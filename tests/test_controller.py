@@ -60,11 +60,14 @@ def test_gains_from_poles_rejects_bad_poles(poles: tuple[complex, ...]) -> None:
         gains_from_poles(poles)
 
 
-@pytest.mark.parametrize("option", [1, 2])
-def test_output_derivatives_are_affine_in_w(option: int) -> None:
-    """input_coefficients' drift + D w reproduces y^(k) at random w; y', y'', y''' ignore w (option 2)."""
-    vehicle = Vehicle(VehicleParams(option=option))
-    rng = np.random.default_rng(option)
+def test_output_derivatives_are_affine_in_w() -> None:
+    """Option 2: drift + D w reproduces y^(k) at random w; y', y'', y''' do not depend on w.
+
+    Option 1 is not affine in tau_a (the servo's theta_N'' = tau_a enters y'' and so y''''
+    nonlinearly, as controller.py documents): ``test_option1_is_not_affine_in_tau_a``.
+    """
+    vehicle = Vehicle()
+    rng = np.random.default_rng(2)
     for _ in range(5):
         x, z = random_state(vehicle, rng)
         drift, coefficients = input_coefficients(vehicle, x, z)
@@ -72,9 +75,17 @@ def test_output_derivatives_are_affine_in_w(option: int) -> None:
             w = 50.0 * rng.standard_normal(3)
             np.testing.assert_allclose(output_derivatives(vehicle, x, z, w), drift + coefficients @ w,
                                        rtol=1e-9, atol=1e-9 * np.abs(drift).max())
-        if option == 2:
-            assert relative_degrees(coefficients) == (4, 4, 4)
-            assert np.linalg.matrix_rank(coefficients[3]) == 3
+        assert relative_degrees(coefficients) == (4, 4, 4)
+        assert np.linalg.matrix_rank(coefficients[3]) == 3
+
+
+def test_option1_is_not_affine_in_tau_a() -> None:
+    vehicle = Vehicle(VehicleParams(option=1))
+    x, z = random_state(vehicle, np.random.default_rng(1))
+    drift, coefficients = input_coefficients(vehicle, x, z)
+    w = np.array([0.0, 0.0, 50.0])
+    assert np.abs(coefficients[1]).max() > 1e-6  # y'' sees tau_a: relative degree 2 somewhere
+    assert np.abs(output_derivatives(vehicle, x, z, w)[3] - drift[3] - coefficients[3] @ w).max() > 1e-8
 
 
 @pytest.mark.parametrize("where", ["cos_theta1_zero", "cos_theta1_tiny", "u_Ns_zero"])
