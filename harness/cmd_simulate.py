@@ -6,6 +6,10 @@ Examples::
     omnimav simulate circle --step 0.005 --method jacobi
     omnimav simulate sim1 --set plant.m_b=5.2 --set controller.pole[1]=-0.8
     omnimav simulate circle-attitude --ssp dist/ClosedLoopServo.ssp --out /tmp/servo
+    omnimav simulate sim1 --set reference.phi_target=2.0   # through phi = 90 deg: stops, singular
+
+A run stops where the controller flags a singular configuration (cos(theta_1) or u_Ns through 0),
+keeps the rows so far and exits with status 1 (--through-singular: keep going).
 """
 from __future__ import annotations
 
@@ -25,6 +29,9 @@ from .summary import format_summary, summarize
 
 #: The SSP run when --ssp is not given.
 DEFAULT_SSP = Path(__file__).resolve().parents[1] / "dist" / "ClosedLoop.ssp"
+
+#: The run stops (exit status 1) when this output is true: the controller's singular flag.
+STOP_WHEN = "controller.singular"
 
 #: Runs with at least this many steps show a progress bar.
 PROGRESS_MIN_STEPS = 5000
@@ -50,6 +57,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--no-plots", action="store_true", help="write the CSV only")
     p.add_argument("--connections", action="store_true", help="print the connection table and exchange order first")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--through-singular", action="store_true",
+                   help="do not stop when the controller flags a singular configuration (default: stop there, "
+                        "write the rows so far and exit with status 1)")
     p.set_defaults(func=run)
     return p
 
@@ -81,8 +91,10 @@ def run(args: argparse.Namespace) -> int:
     out_dir: Path = args.out
     csv_path = out_dir / f"{args.scenario}.csv"
     try:
+        stop_when = (STOP_WHEN,) if not args.through_singular and STOP_WHEN.split(".")[0] in system.components else ()
         options = RunOptions(stop_time=stop, step_size=step, method=args.method, parameter_set=parameter_set,
-                             parameters=overrides, output_interval=args.output_interval, result_file=csv_path)
+                             parameters=overrides, output_interval=args.output_interval, result_file=csv_path,
+                             stop_when=stop_when)
         options = replace(options, progress=not args.quiet and options.n_steps >= PROGRESS_MIN_STEPS)
         prepared = PreparedSystem(system, options)
     except (ValueError, KeyError, ConnectionError, ParameterError, AlgebraicLoopError) as exc:

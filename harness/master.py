@@ -12,7 +12,8 @@ names; compute the exchange order; instantiate every FMU; set up the experiment;
 values and parameters; enter initialisation mode, exchange the initial values, exit it; then at
 every communication point t_k exchange (by stages), record, and step every FMU from t_k to
 t_{k+1}. A Warning status is logged; Discard, Error or Fatal stop the run, the result keeps
-the rows so far and says which FMU failed, when and how. The instances are always freed
+the rows so far and says which FMU failed, when and how. So does a stop condition
+(``RunOptions.stop_when``, e.g. the controller's ``singular`` flag) found true after an exchange. The instances are always freed
 (terminated first unless they failed with Error; after Fatal FMI 2.0 allows no call at all).
 
 What is recorded: every output of every FMU (``component.variable``), which includes every
@@ -84,6 +85,7 @@ class PreparedSystem:
             for v in info.model_description.modelVariables
             if v.causality == "output" and v.type in RECORDED_TYPES
         ]
+        self.stop_when = _check_stop_when(options.stop_when, self.fmus)
 
     def connection_table(self) -> str:
         """The wiring, one connection a line."""
@@ -92,6 +94,21 @@ class PreparedSystem:
     def describe(self) -> str:
         """Connection table and exchange stages."""
         return f"{self.connection_table()}\n\n{self.options.method} exchange:\n{describe_stages(self.stages)}"
+
+
+def _check_stop_when(names, fmus: Mapping[str, FmuInfo]) -> list[tuple[str, str]]:
+    """``[(component, variable)]`` of the stop conditions, refusing names that are not Boolean outputs."""
+    out, problems = [], []
+    for qualified in names:
+        comp, _, var = qualified.partition(".")
+        v = fmus[comp].variables.get(var) if comp in fmus else None
+        if v is None or v.causality != "output" or v.type != "Boolean":
+            problems.append(f"{qualified!r} is not a Boolean output of a component")
+        else:
+            out.append((comp, var))
+    if problems:
+        raise ValueError("invalid stop_when:\n  " + "\n  ".join(problems))
+    return out
 
 
 def load_system(system: System | str | Path) -> System:
@@ -172,6 +189,7 @@ def run_prepared(prepared: PreparedSystem, instances: Mapping[str, FmuInstance] 
                 instances[name] = FmuInstance(name, info, logging_on=opts.logging_on)
         plan = ExchangePlan(prepared.stages, instances, prepared.columns)
         drive = [(instances[comp].port(names), fs) for comp, names, fs in signals]
+        stops = [(instances[comp], var, instances[comp].port([var])) for comp, var in prepared.stop_when]
         for name, inst in instances.items():
             inst.setup(opts.start_time, opts.stop_time)
             inst.set_values(prepared.start_values[name])
@@ -188,9 +206,14 @@ def run_prepared(prepared: PreparedSystem, instances: Mapping[str, FmuInstance] 
                 _drive(drive, t)
             plan.exchange(row)
             last = k == n
-            if recorder.due(k, last):
+            stop = _stop_reason(stops) if stops else ""
+            if recorder.due(k, last) or stop:
                 plan.read_unconnected(row)
                 recorder.record(t, row)
+            if stop:
+                ok, message = False, f"stopped at t = {t:.6g} s: {stop}"
+                log.error("run stopped: %s", message)
+                break
             if last:
                 break
             h = opts.time(k + 1) - t
@@ -238,6 +261,15 @@ def _check_input_signals(prepared: PreparedSystem, inputs: Mapping[str, InputSig
     if problems:
         raise ValueError("invalid input signals:\n  " + "\n  ".join(problems))
     return [(comp, names, fs) for comp, (names, fs) in grouped.items()]
+
+
+def _stop_reason(stops) -> str:
+    """Why the run stops here (the first true stop condition and its FMU's last warning), or ""."""
+    for inst, var, port in stops:
+        if port.read()[0]:
+            detail = f" ({inst.last_message})" if inst.last_message else ""
+            return f"{inst.name}.{var} is true{detail}"
+    return ""
 
 
 def _drive(drive, t: float) -> None:

@@ -44,6 +44,12 @@ class RunOptions:
         Show a tqdm progress bar.
     logging_on
         Ask the FMUs to log (FMU messages go to the ``harness.fmu`` logger).
+    stop_when
+        Boolean outputs ``component.variable`` that end the run at the first communication point
+        where one is true (read after that point's exchange): its row is recorded (and written
+        to ``result_file``), the result is not ``ok`` and its message names the variable, the
+        time and that component's last warning (e.g. ``controller.singular`` and the
+        controller's reason). ``omnimav simulate`` sets ``("controller.singular",)``.
     """
 
     stop_time: float = 20.0
@@ -56,8 +62,12 @@ class RunOptions:
     result_file: Path | None = None
     progress: bool = False
     logging_on: bool = True
+    stop_when: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
+        if isinstance(self.stop_when, str) or not all(isinstance(n, str) for n in self.stop_when):
+            raise ValueError(f"stop_when must be a tuple of 'component.variable' names, got {self.stop_when!r}")
+        object.__setattr__(self, "stop_when", tuple(self.stop_when))
         if self.method not in METHODS:
             raise ValueError(f"method must be one of {', '.join(METHODS)}, got {self.method!r}")
         for name in ("stop_time", "step_size", "start_time"):

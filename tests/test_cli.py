@@ -113,7 +113,7 @@ def test_bad_set_is_an_error_naming_it(tmp_path: Path, assignment: str, words: l
 
 def test_failed_run_exits_non_zero_and_keeps_the_rows(tmp_path: Path) -> None:
     done = omnimav("simulate", "sim1", "--step", "0.01", "--stop", "3", "--set", "plant.d_y=30",
-                   "--out", str(tmp_path))
+                   "--through-singular", "--out", str(tmp_path))
     assert done.returncode == 1
     assert "run failed: FMU 'plant' returned Error" in done.stderr
     _, rows = read_rows(tmp_path / "sim1.csv")
