@@ -20,7 +20,7 @@ from .animation import AnimationOptions, animate, vehicle_params
 from .results import read_csv
 
 
-def add_parser(subparsers) -> argparse.ArgumentParser:
+def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     """Register ``animate`` (with :func:`run` as its ``func``)."""
     p = subparsers.add_parser(
         "animate",

@@ -19,7 +19,7 @@ from pathlib import Path
 from . import docs_reference
 
 
-def add_parser(subparsers) -> argparse.ArgumentParser:
+def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     """Register ``docs`` (with :func:`run` as its ``func``)."""
     p = subparsers.add_parser(
         "docs",

@@ -1,6 +1,7 @@
 """The conventions drawing of the guide (docs/vehicle.png): frames, joint angles, thrust directions.
 
-The vehicle is drawn by :mod:`omnimav_fmu.geometry`, the same helper the animation uses, so the
+Run ``python -m harness.drawing [OUT.png]`` (or ``omnimav docs``) to draw it. The vehicle is drawn
+by :mod:`omnimav_fmu.geometry`, the same helper the animation uses, so the
 picture is the model's own geometry at an example configuration, not a sketch. ``omnimav docs``
 regenerates the PNG; ``tests/test_docs.py`` regenerates it and compares it with the committed
 one pixel by pixel.
@@ -15,7 +16,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from matplotlib.patches import Arc, FancyArrowPatch, Polygon  # noqa: E402
+from matplotlib.patches import Arc, FancyArrowPatch  # noqa: E402
 
 from omnimav_fmu import VehicleParams  # noqa: E402
 from omnimav_fmu.geometry import Geometry, geometry  # noqa: E402
@@ -240,6 +241,19 @@ def image_difference(a: Path, b: Path) -> str | None:
     if changed >= 1e-3:
         return f"{100 * changed:.2f} % of the pixels differ"
     return None
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m harness.drawing [OUT.png]``: draw the conventions figure (default docs/vehicle.png)."""
+    import sys
+
+    args = sys.argv[1:] if argv is None else argv
+    print(f"wrote {draw_conventions(Path(args[0]) if args else DRAWING)}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
 
 
 __all__ = ["DRAWING", "EXAMPLE_Q", "angle_arc", "arrow", "draw_conventions", "draw_vehicle", "image_difference"]
