@@ -1,20 +1,24 @@
-"""Every ``bash`` and ``python`` block of docs/guide.md runs, exactly as written, from the repo root.
+"""Every ``bash`` and ``python`` block of docs/guide.md runs, exactly as written, as from the repo root.
 
-Blocks run in document order (later ones read files earlier ones wrote under results/guide/),
-each in its own process group with a timeout; whatever a block leaves running (the guide's
-stand-in Dask cluster) is ended with its group. A block passes when it exits 0 and prints no
-Python traceback; the python blocks check their own results with asserts.
+The blocks run in a scratch copy of the repository root: a temporary folder with links to the
+repository's ``.venv``, ``dist`` and ``docs`` (and ``PYTHONPATH`` at the repository, as ``python -c``
+run in the root would have it), so the relative paths of the guide resolve as they do for a user
+while what the guide writes under ``results/guide/`` stays out of the work tree. Blocks run in
+document order (later ones read files earlier ones wrote), each in its own process group with a
+timeout; whatever a block leaves running (the guide's stand-in Dask cluster) is ended with its
+group. A block passes when it exits 0 and prints no Python traceback; the python blocks check
+their own results with asserts.
 """
 from __future__ import annotations
 
 import os
 import re
-import shutil
 import signal
 import subprocess
 import sys
 import time
 from dataclasses import dataclass
+from pathlib import Path
 
 import pytest
 
@@ -24,7 +28,9 @@ from omnimav_fmu import VehicleParams
 
 GUIDE = ROOT / "docs" / "guide.md"
 README = ROOT / "README.md"
-OUTPUT = ROOT / "results" / "guide"
+
+#: What the scratch root links to in the repository.
+LINKED = (".venv", "dist", "docs")
 
 #: Per-block timeout [s]; the Dask block starts a scheduler and workers.
 TIMEOUT = 60.0
@@ -107,16 +113,25 @@ def test_parameter_table_matches_the_library() -> None:
         assert float(value) == getattr(nominal, name), name
 
 
+@dataclass
+class GuideRun:
+    """The scratch root the blocks run in, and each block's run time [s]."""
+
+    root: Path
+    times: dict[str, float]
+
+
 @pytest.fixture(scope="module")
-def guide_run() -> dict[str, float]:
-    """A clean results/guide/ and the built FMUs; collects each block's run time."""
+def guide_run(tmp_path_factory) -> GuideRun:
+    """The built FMUs and a scratch root linking to the repository's .venv, dist and docs."""
     assert all(fmu_path(name).is_file() for name in FMU_NAMES)
-    shutil.rmtree(OUTPUT, ignore_errors=True)
-    OUTPUT.mkdir(parents=True)
-    times: dict[str, float] = {}
-    yield times
-    print(f"\nguide blocks: {len(times)} run in {sum(times.values()):.1f} s: "
-          + ", ".join(f"{k.split('-', 1)[0]} {v:.1f} s" for k, v in times.items()))
+    root = tmp_path_factory.mktemp("guide_root")
+    for name in LINKED:
+        (root / name).symlink_to(ROOT / name, target_is_directory=True)
+    run = GuideRun(root, {})
+    yield run
+    print(f"\nguide blocks: {len(run.times)} run in {sum(run.times.values()):.1f} s: "
+          + ", ".join(f"{k.split('-', 1)[0]} {v:.1f} s" for k, v in run.times.items()))
 
 
 def _interpreter() -> str:
@@ -124,11 +139,13 @@ def _interpreter() -> str:
     return str(venv) if venv.is_file() else sys.executable
 
 
-def _run(block: Block, timeout: float) -> subprocess.CompletedProcess:
+def _run(block: Block, root: Path, timeout: float) -> subprocess.CompletedProcess:
     command = (["bash", "-e", "-o", "pipefail", "-c", block.code] if block.language == "bash"
                else [_interpreter(), "-c", block.code])
-    proc = subprocess.Popen(command, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True, stdin=subprocess.DEVNULL)
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join(p for p in (str(ROOT), env.get("PYTHONPATH", "")) if p)
+    proc = subprocess.Popen(command, cwd=root, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, start_new_session=True, stdin=subprocess.DEVNULL)
     try:
         out, err = proc.communicate(timeout=timeout)
     except subprocess.TimeoutExpired:
@@ -144,22 +161,23 @@ def _run(block: Block, timeout: float) -> subprocess.CompletedProcess:
 
 
 @pytest.mark.parametrize("block", RUNNABLE, ids=lambda b: b.name)
-def test_guide_block_runs(block: Block, guide_run: dict[str, float]) -> None:
+def test_guide_block_runs(block: Block, guide_run: GuideRun) -> None:
     timeout = TIMEOUT_DASK if "--scheduler" in block.code else TIMEOUT
     start = time.perf_counter()
-    done = _run(block, timeout)
-    guide_run[block.name] = time.perf_counter() - start
+    done = _run(block, guide_run.root, timeout)
+    guide_run.times[block.name] = time.perf_counter() - start
     report = f"guide block at line {block.line} ({block.language}):\n{done.stdout[-3000:]}\n{done.stderr[-3000:]}"
     assert done.returncode == 0, report
     assert "Traceback" not in done.stdout + done.stderr, report
 
 
-def test_guide_outputs_exist(guide_run: dict[str, float]) -> None:
+def test_guide_outputs_exist(guide_run: GuideRun) -> None:
     """What the guide's commands say they write (runs after the blocks: same module, later)."""
-    if len(guide_run) < len(RUNNABLE):
+    if len(guide_run.times) < len(RUNNABLE):
         pytest.skip("not every guide block ran in this session")
+    output = guide_run.root / "results" / "guide"
     for name in SCENARIO_NAMES:
-        assert (OUTPUT / f"{name}.csv").is_file()
-    assert (OUTPUT / "anim" / "sim1.gif").read_bytes()[:6] == b"GIF89a"
-    assert (OUTPUT / "plant-hover.csv").is_file() and (OUTPUT / "circle-2s.csv").is_file()
-    assert (OUTPUT / "robustness" / "table1.csv").is_file()
+        assert (output / f"{name}.csv").is_file()
+    assert (output / "anim" / "sim1.gif").read_bytes()[:6] == b"GIF89a"
+    assert (output / "plant-hover.csv").is_file() and (output / "circle-2s.csv").is_file()
+    assert (output / "robustness" / "table1.csv").is_file()
