@@ -22,6 +22,8 @@ from fmpy.fmi2 import (
     fmi2CallbackLoggerTYPE,
 )
 
+from harness import pythonfmu_guard
+
 ROOT = Path(__file__).resolve().parents[1]
 DIST = ROOT / "dist"
 FMU_NAMES = ("OmniMavPlant", "OmniMavPlantServo", "OmniMavPlantType1", "OmniMavController",
@@ -79,6 +81,9 @@ class Instance:
         self.slave = FMU2Slave(guid=self.model_description.guid, unzipDirectory=_unzipped(name),
                                modelIdentifier=self.model_description.coSimulation.modelIdentifier,
                                instanceName=instance_name)
+        # PythonFMU 0.7 over-decrefs the slave module's dict per instantiation: without this, a
+        # process that instantiates FMUs repeatedly corrupts its heap (harness.pythonfmu_guard)
+        pythonfmu_guard.prepare(_unzipped(name))
         self.slave.instantiate(callbacks=self.callbacks, loggingOn=logging_on)
         self.time = 0.0
 
