@@ -5,6 +5,7 @@ module is used); :class:`~omnimav_fmu.params.VehicleParams` adds the numbers.
 """
 from __future__ import annotations
 
+import numbers
 from dataclasses import dataclass
 
 #: Scalar physical parameters in the order the generated kernels take them. The kernels take
@@ -12,6 +13,11 @@ from dataclasses import dataclass
 SCALAR_PARAMETERS: tuple[str, ...] = ("m_b", "m_p", "I_b", "I_p", "a", "b", "c", "a11", "b_f", "g")
 
 MAX_LINKS = 8
+
+
+def _is_int(value: object) -> bool:
+    """An integer that is not a bool (True would otherwise pass for 1)."""
+    return isinstance(value, numbers.Integral) and not isinstance(value, bool)
 
 
 @dataclass(frozen=True)
@@ -35,7 +41,7 @@ class ModelConfig:
     option: int = 2
 
     def __post_init__(self) -> None:
-        if self.vehicle_type not in (1, 2):
+        if not _is_int(self.vehicle_type) or self.vehicle_type not in (1, 2):
             raise ValueError(f"vehicle_type must be 1 or 2, got {self.vehicle_type!r}")
         if not isinstance(self.n_links, int) or isinstance(self.n_links, bool):
             raise ValueError(f"n_links must be an integer, got {self.n_links!r}")
@@ -44,10 +50,12 @@ class ModelConfig:
             raise ValueError(
                 f"n_links must be in [{low}, {MAX_LINKS}] for Type {self.vehicle_type}, got {self.n_links!r}"
             )
-        if self.vehicle_type == 2 and self.option not in (1, 2):
+        if self.vehicle_type == 2 and (not _is_int(self.option) or self.option not in (1, 2)):
             raise ValueError(f"option must be 1 (servo) or 2 (coupled rotor), got {self.option!r}")
         if self.vehicle_type == 1:
             object.__setattr__(self, "option", 0)
+        object.__setattr__(self, "vehicle_type", int(self.vehicle_type))
+        object.__setattr__(self, "option", int(self.option))
 
     @property
     def n_q(self) -> int:

@@ -49,6 +49,8 @@ class Reference:
             value = getattr(self, name)
             if not math.isfinite(value):
                 raise ValueError(f"reference parameter {name} must be finite, got {value!r}")
+        if not self.radius > 0:
+            raise ValueError(f"reference parameter radius must be > 0, got {self.radius!r}")
 
     def evaluate(self, t: float) -> np.ndarray:
         """Reference pose and its derivatives at time ``t``, shape (3, 5)."""
