@@ -108,7 +108,11 @@ class ControllerSlave(TableSlave):
 
     def _build(self) -> FeedbackLinearizingController:
         params = library.VehicleParams(2, 2, self.OPTION, **{n: self.values[n] for n in SCALAR_PARAMETERS})
-        return library.FeedbackLinearizingController(params, [self.values[f"pole[{i}]"] for i in range(1, 5)])
+        poles = [self.values[f"pole[{i}]"] for i in range(1, 5)]
+        for i, pole in enumerate(poles, start=1):
+            if not pole < 0:
+                raise ValueError(f"parameter pole[{i}] must be < 0 (stable error dynamics), got {pole!r}")
+        return library.FeedbackLinearizingController(params, poles)
 
     def initialize(self) -> None:
         self.controller = self._build()
