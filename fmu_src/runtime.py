@@ -113,6 +113,7 @@ class TableSlave(Fmi2Slave):
         self.time = 0.0
         self.initialized = False
         self.failed = False
+        self.built_from: dict[str, Any] | None = None  # the parameters the model was built from
         for var in self.table.values():
             self._register(var)
 
@@ -219,12 +220,17 @@ class TableSlave(Fmi2Slave):
             library.refresh(self.resources)
             self.initialize()
             self.initialized = True
+            self.built_from = self.parameter_values()
         except ValueError as exc:
             self.failed = True
             self.error(f"invalid parameter: {exc}")
         except Exception as exc:  # noqa: BLE001
             self.failed = True
             self.error(f"initialisation failed: {exc!r}\n{traceback.format_exc().rstrip()}")
+
+    def parameter_values(self) -> dict[str, Any]:
+        """Current values of the parameters."""
+        return {n: v for n, v in self.values.items() if self.table[n].causality == "parameter"}
 
     def initialize(self) -> None:
         """Build the model from the parameters; raise ValueError naming an invalid parameter."""
@@ -277,6 +283,10 @@ class TableSlave(Fmi2Slave):
             self.time = state["time"]
             self.initialized = state["initialized"]
             self.failed = state["failed"]
+            if self.initialized and self.parameter_values() != self.built_from:
+                # a state saved by an instance with other parameters: rebuild the model from them
+                self.initialize()
+                self.built_from = self.parameter_values()
             self.restore_internal_state(state["internal"])
             for name in self.values:
                 self.changed(name)
