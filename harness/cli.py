@@ -9,8 +9,9 @@ import argparse
 import sys
 
 from . import cmd_analyze, cmd_animate, cmd_docs, cmd_simulate, cmd_robustness
+from . import cmd_zero_dynamics
 
-COMMANDS: tuple = (cmd_simulate, cmd_analyze, cmd_docs, cmd_animate, cmd_robustness)
+COMMANDS: tuple = (cmd_simulate, cmd_analyze, cmd_docs, cmd_animate, cmd_robustness, cmd_zero_dynamics)
 
 
 def build_parser() -> argparse.ArgumentParser:
