@@ -1,0 +1,195 @@
+"""Reliability of the master and the CLI (issue 8, items 3, 4 and 5): singular configurations stop
+the run with the time and the cause, bad systems are refused before any stepping, an FMU's
+traceback reaches the user, the same run gives the same bytes.
+
+test_master_errors.py covers bad connections on an in-memory System, bad start values and an
+FMU Error mid-run; here the same through SSP files and the CLI, and the singular stops.
+"""
+from __future__ import annotations
+
+import math
+import re
+import shutil
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import harness.instance as instance
+from harness.connections import ConnectionError
+from harness.master import run
+from harness.options import RunOptions
+from harness.results import read_csv
+from harness.ssp import SSD_FILE, SspError, read_ssp
+from harness.system import System
+from omnimav_fmu import Vehicle, VehicleParams
+from omnimav_fmu.closed_loop import simulate_sampled
+from omnimav_fmu.controller import FeedbackLinearizingController
+from omnimav_fmu.reference import Reference
+
+ROOT = Path(__file__).resolve().parents[1]
+SSP = ROOT / "dist" / "ClosedLoop.ssp"
+STOP = ("controller.singular",)
+#: A set-point 50 m below, straight down: the controller cuts the thrust, u_Ns goes through 0.
+FALL = {"reference.x_target": 0.0, "reference.y_target": -50.0, "reference.phi_target": 0.0}
+
+
+def omnimav(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "harness.cli", *args], cwd=ROOT, capture_output=True, text=True,
+                          timeout=300)
+
+
+def _first_singular(result) -> int:
+    flags = result["controller.singular"]
+    assert flags[-1] == 1 and not flags[:-1].any()  # the run ended on the first flag
+    return len(flags) - 1
+
+
+# ------------------------------------------------------------------ 3. singular configurations
+def test_reference_through_90_degrees_stops_the_cli_naming_time_and_cause(tmp_path):
+    """phi_target = 2 rad (115 deg): the body turns through phi = 90 deg, cos(theta_1) through 0
+    between two samples (a sampled test of D alone never saw it: the run blew up 0.4 s later)."""
+    done = omnimav("simulate", "sim1", "--step", "0.01", "--set", "reference.phi_target=2.0", "--no-plots",
+                   "--out", str(tmp_path))
+    assert done.returncode == 1, done.stderr
+    message = done.stderr.strip().splitlines()[-1]
+    assert message.startswith("omnimav simulate: run failed: stopped at t = 3.77 s: controller.singular is true")
+    assert "cos(theta_1) went from 0.00313 to -0.00102" in message
+    assert "Error" not in done.stderr  # no FMU failed: the master stopped on the flag
+    written = read_csv(tmp_path / "sim1.csv")  # the rows up to the stop
+    assert written.time[-1] == pytest.approx(3.77) and len(written.time) == 378
+    _first_singular(written)
+    k = len(written.time) - 1
+    assert written["plant.theta[1]"][k - 1] > -math.pi / 2 > written["plant.theta[1]"][k]
+    # --through-singular keeps going (and then the loop does blow up)
+    through = omnimav("simulate", "sim1", "--step", "0.01", "--set", "reference.phi_target=2.0", "--no-plots",
+                      "--through-singular", "--out", str(tmp_path / "through"))
+    assert through.returncode == 1 and "FMU 'plant' returned Error" in through.stderr
+    assert read_csv(tmp_path / "through" / "sim1.csv").time[-1] > 4.0
+
+
+def test_reference_at_90_degrees_stops_on_the_ill_conditioned_matrix(tmp_path):
+    """phi_target = 1.5708: the body creeps towards cos(theta_1) = 0 until 1/cond(D) < 1e-3."""
+    csv = tmp_path / "at90.csv"
+    result = run(SSP, RunOptions(stop_time=20.0, step_size=0.01, parameters={"reference.phi_target": 1.5708},
+                                 stop_when=STOP, result_file=csv))
+    assert not result.ok
+    assert result.message.startswith("stopped at t = 10.86 s: controller.singular is true")
+    assert "decoupling matrix D is singular (1/cond = 0.000997" in result.message
+    assert result["controller.condition"][-1] < 1e-3 <= result["controller.condition"][:-1].min()
+    np.testing.assert_array_equal(read_csv(csv).values, result.values)
+    assert result.info["failed_at"] == pytest.approx(10.86)
+
+
+def test_thrust_through_zero_stops_naming_u_ns(tmp_path):
+    csv = tmp_path / "fall.csv"
+    result = run(SSP, RunOptions(stop_time=5.0, step_size=0.01, parameters=FALL, stop_when=STOP, result_file=csv))
+    assert not result.ok
+    assert result.message.startswith("stopped at t = 0.34 s: controller.singular is true")
+    assert "u_Ns went from 1.38 N to -0.144 N" in result.message
+    k = _first_singular(result)
+    assert result["controller.u_Ns"][k - 1] > 0 > result["controller.u_Ns"][k]
+    assert read_csv(csv).time[-1] == pytest.approx(0.34)
+    # without the stop condition the run goes on through the flag
+    free = run(SSP, RunOptions(stop_time=1.0, step_size=0.01, parameters=FALL))
+    assert free.ok and free["controller.singular"].sum() >= 1
+
+
+def test_in_process_sampled_loop_flags_the_same_crossing():
+    """The library's sampled-data loop (the master's yardstick) stops at the same instant."""
+    res = simulate_sampled(Vehicle(VehicleParams()), FeedbackLinearizingController(), Reference(phi_target=2.0),
+                           np.zeros(10), 0.01, 5.0)
+    assert res.failure.startswith("singular configuration at t = 3.77 s: crossed the singular set")
+    assert "cos(theta_1)" in res.failure
+
+
+def test_stop_when_must_name_boolean_outputs():
+    created = instance._next_key
+    for bad in (("controller.singulr",), ("controller.condition",), ("plant.d_x",), ("robot.singular",)):
+        with pytest.raises(ValueError, match=re.escape(repr(bad[0]))):
+            run(SSP, RunOptions(stop_time=1.0, step_size=0.1, stop_when=bad))
+    with pytest.raises(ValueError, match="tuple"):
+        RunOptions(stop_when="controller.singular")
+    assert instance._next_key == created  # refused before any FMU was instantiated
+
+
+# ------------------------------------------------------------------ 4. bad systems, tracebacks
+def _rewritten_ssp(tmp_path: Path, old: str, new: str) -> Path:
+    """A copy of ClosedLoop.ssp with one string of its SystemStructure.ssd replaced."""
+    out = tmp_path / "edited.ssp"
+    with zipfile.ZipFile(SSP) as src, zipfile.ZipFile(out, "w") as dst:
+        for item in src.infolist():
+            data = src.read(item.filename)
+            if item.filename == SSD_FILE:
+                text = data.decode()
+                assert text.count(old) == 1, old
+                data = text.replace(old, new).encode()
+            dst.writestr(item, data)
+    return out
+
+
+@pytest.mark.parametrize("old, new, words", [
+    ('startElement="plant" startConnector="theta[1]"', 'startElement="plant" startConnector="theta[7]"',
+     ["plant.theta[7] -> controller.theta[1]", "no variable 'theta[7]'"]),
+    ('endElement="controller" endConnector="phi_ref"', 'endElement="controller" endConnector="phi_reference"',
+     ["controller.phi_reference", "no variable 'phi_reference'"]),
+    ('startElement="reference" startConnector="x_ref"', 'startElement="controller" startConnector="singular"',
+     ["type mismatch, controller.singular is Boolean but controller.x_ref is Real"]),
+])
+def test_bad_ssp_connection_is_refused_before_stepping(tmp_path, old, new, words):
+    ssp = _rewritten_ssp(tmp_path, old, new)
+    created = instance._next_key
+    with pytest.raises(ConnectionError) as info:
+        run(ssp, RunOptions(stop_time=1.0, step_size=0.1))
+    for word in words:
+        assert word in str(info.value)
+    assert instance._next_key == created
+    done = omnimav("simulate", "sim1", "--ssp", str(ssp), "--out", str(tmp_path / "out"))
+    assert done.returncode == 2
+    assert all(word in done.stderr for word in words), done.stderr
+    assert not (tmp_path / "out").exists()  # nothing ran, nothing written
+
+
+def test_missing_fmu_or_ssp_is_a_clear_error(tmp_path):
+    with pytest.raises(FileNotFoundError, match="SSP file not found"):
+        run(tmp_path / "nowhere.ssp")
+    done = omnimav("simulate", "sim1", "--ssp", str(tmp_path / "nowhere.ssp"), "--out", str(tmp_path / "out"))
+    assert done.returncode == 2 and "SSP file not found" in done.stderr and "nowhere.ssp" in done.stderr
+    ssp = _rewritten_ssp(tmp_path, 'source="resources/OmniMavPlant.fmu"', 'source="resources/OmniMavPlnt.fmu"')
+    with pytest.raises(SspError, match="'plant': 'resources/OmniMavPlnt.fmu' is not in edited.ssp"):
+        read_ssp(ssp)
+    system = read_ssp(SSP)
+    shutil.copy(system.components["plant"], tmp_path / "plant.fmu")
+    components = {**system.components, "plant": tmp_path / "gone.fmu"}
+    created = instance._next_key
+    with pytest.raises(FileNotFoundError, match="FMU not found: .*gone.fmu"):
+        run(System(components, system.connections), RunOptions(stop_time=1.0, step_size=0.1))
+    assert instance._next_key == created
+
+
+def test_python_traceback_inside_do_step_reaches_the_cli_user(tmp_path):
+    """A finite but absurd disturbance overflows the plant's integrator: the library raises."""
+    done = omnimav("simulate", "sim1", "--step", "0.01", "--stop", "0.1", "--set", "plant.d_y=1e300",
+                   "--no-plots", "--out", str(tmp_path))
+    assert done.returncode == 1
+    failed = done.stderr[done.stderr.index("omnimav simulate: run failed"):]
+    assert "FMU 'plant' returned Error from fmi2DoStep at t = 0.01 s" in failed
+    assert "Traceback (most recent call last):" in failed
+    assert re.search(r'File ".*integrate\.py", line \d+, in advance', failed), failed
+    assert "FloatingPointError: advance:" in failed
+    assert len(read_csv(tmp_path / "sim1.csv").time) == 2  # the rows at t = 0 and 0.01 s
+
+
+# ------------------------------------------------------------------ 5. determinism
+def test_same_run_twice_gives_byte_identical_csv(tmp_path):
+    args = ("simulate", "circle-attitude", "--step", "0.01", "--stop", "4", "--no-plots", "--set",
+            "plant.m_b=5.2")
+    first = omnimav(*args, "--out", str(tmp_path / "a"))
+    second = omnimav(*args, "--out", str(tmp_path / "b"))
+    assert first.returncode == second.returncode == 0, first.stderr
+    a, b = (tmp_path / d / "circle-attitude.csv" for d in "ab")
+    assert a.read_bytes() == b.read_bytes()
+    assert len(a.read_bytes()) > 100_000
