@@ -34,7 +34,9 @@ def test_worst_case_resimulated_alone_gives_the_saved_errors(client, tmp_path):
     assert sorted(result.records) == list(range(6))
     assert all(r["status"] == "ok" for r in result.records.values())
     worst = result.worst["pos"]
-    assert worst["result"]["e_pos"] == max(r["result"]["e_pos"] for r in result.records.values())
+    assert worst["result"]["admissible"]
+    assert worst["result"]["e_pos"] == max(r["result"]["e_pos"] for r in result.records.values()
+                                           if r["result"]["admissible"])
     again = {"id": worst["id"], "result": core.fresh_run(CONFIG, worst["deltas"])}  # this process, a new master run
     for _, name, _ in montecarlo.WORST:
         assert abs(montecarlo.metric(again, name) - montecarlo.metric(worst, name)) <= 1e-9, name

@@ -10,7 +10,8 @@ sample ids already saved are skipped (``--retry-failed`` recomputes those record
 
 Per sample: E_pos = max_t ||o_a - o_d|| and E_phi = max_t |phi - phi_d| over the whole horizon
 (the paper's L-infinity norms, the start-up transient included) and the same over the final lap.
-The worst cases are taken over the samples whose run completed; the others are counted.
+The worst cases are taken over the admissible samples (stable and non-singular, as in the ranges
+study); the others (diverged, FMU error, singular) are counted and reported.
 """
 from __future__ import annotations
 
@@ -60,7 +61,7 @@ class MonteCarloResult:
     computed
         Ids computed by this run (not loaded from the file).
     worst
-        For each key of :data:`WORST`, the record of the worst completed sample (absent if none).
+        For each key of :data:`WORST`, the record of the worst admissible sample (absent if none).
     """
 
     records: dict[int, dict[str, Any]]
@@ -95,8 +96,14 @@ def metric(record: dict[str, Any], name: str) -> float:
 
 
 def worst_cases(records: Mapping[int, dict[str, Any]]) -> dict[str, dict[str, Any]]:
-    """The worst completed sample for each metric of :data:`WORST` (ties: the lowest id)."""
-    done = [r for _, r in sorted(records.items()) if r["status"] == "ok" and r["result"]["completed"]]
+    """The worst *admissible* sample for each metric of :data:`WORST` (ties: the lowest id).
+
+    Only admissible samples (stable and non-singular, the ranges' own criterion) compete: a
+    sample that diverged, ended in an FMU error or crossed a singular configuration (where the
+    controller's bounded fallback law can leave errors of kilometres) has no tracking error worth
+    ranking; those samples are counted instead (:meth:`MonteCarloResult.counts`).
+    """
+    done = [r for _, r in sorted(records.items()) if r["status"] == "ok" and r["result"]["admissible"]]
     out = {}
     for key, name, _ in WORST:
         if done:
@@ -248,9 +255,9 @@ def write_tables(result: MonteCarloResult, out_dir: str | Path) -> tuple[Path, P
             w.writerow([r["row"], r["unit"], *[repr(float(r[k])) for k in keys]])
     c = result.counts()
     lines = [
-        f"Table II: worst-case combined perturbations over {c['total']} samples "
-        f"({c['completed']} completed, {c['admissible']} admissible, {c['singular']} singular, "
-        f"{c['fmu-error']} FMU errors, {c['failed']} failed tasks).",
+        f"Table II: worst-case combined perturbations among the {c['admissible']} admissible samples of "
+        f"{c['total']} ({c['completed']} runs completed, {c['singular']} crossed a singular configuration, "
+        f"{c['fmu-error']} ended in an FMU error (non-finite state), {c['failed']} failed tasks).",
         "",
         "| | worst position err. | worst phi err. | worst final-lap position err. | worst final-lap phi err. |",
         "|---|---|---|---|---|",
