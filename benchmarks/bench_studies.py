@@ -3,7 +3,9 @@
 1. Throughput (probes per second) of the same batch of Monte Carlo samples on a LocalCluster of
    1 worker and of 2 workers, measured in one run; the target on a 2-core machine is a ratio
    >= 1.8. Cluster start-up and FMU loading are left out (each cluster is warmed up first:
-   every worker loads the FMUs once through the FmuCache plugin and runs one probe).
+   every worker loads the FMUs once through the FmuCache plugin and runs one probe). The two
+   sizes are measured ``--repeat`` times, alternated, and the best throughput of each counts
+   (other processes sharing the cores only ever slow a measurement down).
 2. Growth of a Monte Carlo study's wall time with its number of samples (default 10, 30, 100;
    ``--sizes 10 100 1000`` for the full range), on one cluster, each study from scratch.
 
@@ -87,6 +89,7 @@ def main(argv: list[str] | None = None) -> int:
     """Run both measurements and print them (and write JSON if asked)."""
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--batch", type=int, default=16, help="samples of the throughput batch (default 16)")
+    p.add_argument("--repeat", type=int, default=2, help="alternated repetitions of each cluster size; the best counts")
     p.add_argument("--sizes", type=int, nargs="+", default=[10, 30, 100], help="Monte Carlo sizes (default 10 30 100)")
     p.add_argument("--laps", type=int, default=core.StudyConfig.laps)
     p.add_argument("--step", type=float, default=core.StudyConfig.step)
@@ -97,15 +100,18 @@ def main(argv: list[str] | None = None) -> int:
     config = core.StudyConfig(laps=args.laps, step=args.step)
     print(f"circle, {config.laps} laps ({config.stop_time:.1f} s), h = {config.step:g} s; "
           f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f}", flush=True)
-    one = throughput(1, args.batch, config)
-    two = throughput(2, args.batch, config)
+    runs: dict[int, list[dict]] = {1: [], 2: []}
+    for _ in range(args.repeat):  # alternated, so a change of the machine's load hits both alike
+        for workers in (1, 2):
+            r = throughput(workers, args.batch, config)
+            runs[workers].append(r)
+            print(f"  {r['workers']} worker(s): {r['batch']} samples in {r['wall']:.2f} s = {r['throughput']:.2f} "
+                  f"samples/s ({r['processes']} processes; load average {os.getloadavg()[0]:.2f})", flush=True)
+    one = max(runs[1], key=lambda r: r["throughput"])
+    two = max(runs[2], key=lambda r: r["throughput"])
     ratio = two["throughput"] / one["throughput"]
-    for r in (one, two):
-        print(f"  {r['workers']} worker(s): {r['batch']} samples in {r['wall']:.2f} s = {r['throughput']:.2f} samples/s "
-              f"({r['processes']} processes)", flush=True)
-    print(f"  speed-up 2 vs 1 workers: {ratio:.2f}x (target >= 1.8x); load average now {os.getloadavg()[0]:.2f}",
-          flush=True)
-    report = {"config": config.to_dict(), "throughput": [one, two], "ratio": ratio}
+    print(f"  speed-up 2 vs 1 workers (best of {args.repeat} each): {ratio:.2f}x (target >= 1.8x)", flush=True)
+    report = {"config": config.to_dict(), "throughput": runs[1] + runs[2], "ratio": ratio}
     if not args.skip_growth:
         print("Monte Carlo growth:", flush=True)
         report["growth"] = growth(args.sizes, config, args.workers)

@@ -164,6 +164,7 @@ def plot(study: Mapping[str, Any], path: str | Path, split: float = 1.0) -> Path
     for ax in (ax_fast, ax_slow, ax_phi):
         ax.set_xlabel("t [s]")
         ax.set_yscale("log")
+        ax.set_ylim(bottom=1e-4)
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=6)
     ax_fast.set_ylabel(r"$\|o_a - o_d\|$ [m]")
@@ -177,7 +178,7 @@ def plot(study: Mapping[str, Any], path: str | Path, split: float = 1.0) -> Path
     ax_sum.set_xscale("log")
     ax_sum.set_yscale("log")
     ax_sum.set_xlabel("omega [rad/s] (0 drawn at 0.01)")
-    ax_sum.set_title("(d) largest amplitude and error at a common amplitude vs frequency")
+    ax_sum.set_title("(d) A_max, and the errors at a common A, vs omega")
     ax_sum.grid(True, alpha=0.3)
     ax_sum.legend(fontsize=7)
     fig.tight_layout()
