@@ -79,20 +79,20 @@ def test_killed_worker_study_still_completes_with_every_sample(client, tmp_path)
 
 
 def test_fmu_error_in_a_sample_is_recorded_and_the_study_goes_on(client, tmp_path):
-    # m_b down to -160 %: a negative body mass, which the plant FMU refuses at initialisation
-    bad_ranges = dict(RANGES, m_b=(-1.6, 0.0))
+    # I_b down to -200 %: a negative body inertia, which the plant FMU refuses at initialisation
+    bad_ranges = dict(RANGES, I_b=(-2.0, 0.0))
     n = 6
     result = montecarlo.run_montecarlo(client, CONFIG, bad_ranges, n, seed=1, out_dir=tmp_path, progress=False)
     assert sorted(result.records) == list(range(n))
-    negative = {i for i, r in result.records.items() if r["deltas"]["m_b"] < -1.0}
+    negative = {i for i, r in result.records.items() if r["deltas"]["I_b"] < -1.0}
     assert 0 < len(negative) < n, "the seed should give both kinds of samples"
     for i, r in result.records.items():
         if i in negative:
             assert r["status"] == "fmu-error"
-            assert "m_b" in r["error"] and "fmi2ExitInitializationMode" in r["error"]
+            assert "I_b" in r["error"] and "fmi2ExitInitializationMode" in r["error"]
             assert not r["result"]["completed"]
         else:
-            assert r["status"] == "ok" and r["result"]["completed"]
+            assert r["status"] == "ok" and r["result"]["admissible"]
     assert result.counts()["fmu-error"] == len(negative)
     assert result.worst["pos"]["id"] not in negative
 
