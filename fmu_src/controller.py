@@ -115,22 +115,29 @@ class ControllerSlave(TableSlave):
         return library.FeedbackLinearizingController(params, poles)
 
     def initialize(self) -> None:
+        """Build the law; start the compensator consistent with the inputs set during
+        initialisation (plant state and reference at the start time): a bumpless start, which
+        is the hover thrusts at an equilibrium (FeedbackLinearizingController.consistent_state)."""
         self.controller = self._build()
-        self.z = self.controller.initial_state()
+        self.z = self.controller.consistent_state(self._plant_state(), self._reference())
         self.previous_side = None
         self.cached = None
 
     def changed(self, name: str) -> None:
         self.cached = None
 
+    def _plant_state(self) -> np.ndarray:
+        return np.array([self.values[n] for n in self.state_names])
+
+    def _reference(self) -> np.ndarray:
+        return np.array([self.values[n] for n in self.reference_names]).reshape(3, 5)
+
     def evaluation(self):
         """The control law at the inputs now set and the current z (cached until either changes)."""
         if self.cached is None:
             controller = self.controller if self.controller is not None else self._build()
             z = self.z if self.z is not None else controller.initial_state()
-            x = np.array([self.values[n] for n in self.state_names])
-            ref = np.array([self.values[n] for n in self.reference_names]).reshape(3, 5)
-            self.cached = controller.evaluate(x, z, ref, self.previous_side)
+            self.cached = controller.evaluate(self._plant_state(), z, self._reference(), self.previous_side)
             if self.cached.singular and not self.was_singular:
                 # logged when first computed, so a master that reads `singular` can quote it
                 self.warning(f"singular configuration at t = {self.time!r} s: {self.cached.message}")

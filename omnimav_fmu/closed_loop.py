@@ -85,13 +85,14 @@ def simulate_sampled(
     disturbance
         d(t), sampled at t_k and held over the step.
     z0
-        Initial compensator state; default ``controller.initial_state()`` (hover thrusts).
+        Initial compensator state; default ``controller.consistent_state(x0, reference(0))`` (a
+        bumpless start: the hover thrusts at an equilibrium), as the controller FMU starts.
     """
     n_steps = int(round(stop_time / step))
     if n_steps < 1 or abs(n_steps * step - stop_time) > 1e-9 * max(1.0, stop_time):
         raise ValueError(f"stop_time {stop_time!r} must be a positive whole number of steps of {step!r}")
     x = np.array(x0, dtype=float)
-    z = controller.initial_state() if z0 is None else np.array(z0, dtype=float)
+    z = _initial_compensator(controller, reference, x, z0)
     ts, xs, zs, us, conds = [], [], [], [], []
     failure = ""
     side = None
@@ -127,10 +128,10 @@ def simulate_continuous(
 
     The extended state (x, z) obeys x' = plant(x, u(x, z, t)), z' = (z_3, z_4, v_1, v_2). Stops
     at the first singular configuration (an event), recorded in ``failure``. The compensator
-    starts at ``z0``, default ``controller.initial_state()`` (hover thrusts).
+    starts at ``z0``, default as in :func:`simulate_sampled`.
     """
     n = 2 * plant.n_q
-    z0 = controller.initial_state() if z0 is None else np.asarray(z0, dtype=float)
+    z0 = _initial_compensator(controller, reference, np.asarray(x0, dtype=float), z0)
 
     def rhs(t: float, s: np.ndarray) -> np.ndarray:
         x, z = s[:n], s[n:]
@@ -156,3 +157,12 @@ def controller_singular_rcond() -> float:
     from .controller import SINGULAR_RCOND
 
     return SINGULAR_RCOND
+
+
+def _initial_compensator(
+    controller: FeedbackLinearizingController, reference: Reference, x0: np.ndarray, z0: ArrayLike | None
+) -> np.ndarray:
+    """``z0``, or the compensator state consistent with ``x0`` and the reference at t = 0."""
+    if z0 is not None:
+        return np.array(z0, dtype=float)
+    return controller.consistent_state(x0, reference.evaluate(0.0))

@@ -145,7 +145,8 @@ def test_sim2_from_hover_thrusts_goes_singular() -> None:
     crawls there instead of stopping)."""
     plant, controller = Vehicle(), FeedbackLinearizingController()
     scenario = scenarios(plant)["sim2"]
-    result = simulate_sampled(plant, controller, scenario.reference, scenario.x0, 0.005, 3.0)
+    result = simulate_sampled(plant, controller, scenario.reference, scenario.x0, 0.005, 3.0,
+                              z0=controller.initial_state())
     assert "singular" in result.failure
 
 
