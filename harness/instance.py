@@ -117,6 +117,7 @@ class FmuInstance:
             self.free()
             raise FmuStatusError(name, "fmi2Instantiate", 0.0, 3, str(exc) or self.last_message) from exc
         self._instantiated = True
+        self._do_step = self.raw_function("fmi2DoStep")
 
     # ------------------------------------------------------------------ logging
     def _make_callbacks(self) -> fmi2CallbackFunctions:
@@ -147,14 +148,26 @@ class FmuInstance:
     def _check(self, function: str, call) -> int:
         """Run one FMI call; log a Warning, raise :class:`FmuStatusError` above it."""
         try:
-            status = call()
+            status = call() or 0  # FMPy's high-level setters return None
         except FMICallException as exc:
-            self.failed_status = exc.status
-            raise FmuStatusError(self.name, function, self.time, exc.status, self.last_message) from None
+            status = exc.status
+        return self.status(function, status)
+
+    def status(self, function: str, status: int) -> int:
+        """Handle the status an FMI call returned: log a Warning, raise :class:`FmuStatusError` above it."""
+        if status > 1:
+            self.failed_status = status
+            raise FmuStatusError(self.name, function, self.time, status, self.last_message)
         if status == 1:
             log.warning("FMU %r returned Warning from %s at t = %.6g s%s", self.name, function, self.time,
                         f": {self.last_message}" if self.last_message else "")
         return status
+
+    def raw_function(self, name: str):
+        """The bare ctypes function ``name`` of the FMU, for the hot loop: FMPy's wrapper around it
+        (call logging and status check, about 3 us a call) is skipped; call :meth:`status` on a
+        non-zero result."""
+        return self.fmu._functions[name]
 
     # ------------------------------------------------------------------ life cycle
     def setup(self, start_time: float, stop_time: float | None) -> None:
@@ -174,8 +187,9 @@ class FmuInstance:
     def do_step(self, t: float, h: float) -> None:
         """``fmi2DoStep(t, h)``; afterwards :attr:`time` is t + h."""
         self.time = t
-        fmu = self.fmu
-        self._check("fmi2DoStep", lambda: fmu.fmi2DoStep(fmu.component, t, h, fmi2True))
+        status = self._do_step(self.fmu.component, t, h, fmi2True)
+        if status:
+            self.status("fmi2DoStep", status)
         self.time = t + h
 
     def free(self) -> None:
@@ -259,23 +273,25 @@ class Port:
         self.n = n
         self._vr = (fmi2ValueReference * n)(*[instance.info.variable(x).valueReference for x in self.names])
         self._buf = (ctype * n)()
-        self._get = getattr(instance.fmu, get_name)
-        self._set = getattr(instance.fmu, set_name)
+        self._get = instance.raw_function(get_name)
+        self._set = instance.raw_function(set_name)
         self._get_label, self._set_label = get_name, set_name
 
     def read(self) -> list:
         """Current values (floats for Real, ints for Integer/Boolean)."""
         inst = self.instance
-        inst._check(self._get_label, lambda: self._get(inst.fmu.component, self._vr, self.n, self._buf))
+        status = self._get(inst.fmu.component, self._vr, self.n, self._buf)
+        if status:
+            inst.status(self._get_label, status)
         return self._buf[:]
 
     def write(self, values: Sequence) -> None:
         """Set the values, in the order of :attr:`names`."""
         inst = self.instance
-        buf = self._buf
-        for i, value in enumerate(values):
-            buf[i] = value
-        inst._check(self._set_label, lambda: self._set(inst.fmu.component, self._vr, self.n, buf))
+        self._buf[:] = values
+        status = self._set(inst.fmu.component, self._vr, self.n, self._buf)
+        if status:
+            inst.status(self._set_label, status)
 
 
 def _to_int(name: str, value: object) -> int:
