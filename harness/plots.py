@@ -11,6 +11,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 from .results import Result  # noqa: E402
 
+#: Rows drawn per figure at most (a 1 ms run of 20 s has 20001; the eye sees no difference).
+PLOT_ROWS = 2000
+
 
 def _columns(result: Result, component: str, names: list[str]) -> list[str]:
     return [f"{component}.{n}" for n in names if f"{component}.{n}" in result]
@@ -116,6 +119,7 @@ def plot_all(result: Result, out_dir: Path, stem: str, tracking: bool, title: st
     for tracking) into ``out_dir``; returns the files written."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
+    result = result.thinned(PLOT_ROWS)
     files = [plot_pose(result, out_dir / f"{stem}_pose.png", title),
              plot_velocities(result, out_dir / f"{stem}_velocities.png", title),
              plot_inputs(result, out_dir / f"{stem}_inputs.png", title)]

@@ -73,11 +73,17 @@ class Result:
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         with path.open("w", newline="") as f:
-            writer = csv.writer(f)
-            writer.writerow(["time", *self.columns])
-            for t, row in zip(self.time, self.values):
-                writer.writerow([repr(float(t)), *(repr(float(v)) for v in row)])
+            csv.writer(f).writerow(["time", *self.columns])
+            f.writelines(f"{t!r},{','.join(map(repr, row))}\r\n"
+                         for t, row in zip(self.time.tolist(), self.values.tolist()))
         return path
+
+    def thinned(self, max_rows: int) -> "Result":
+        """Every k-th row (and the last) so that at most about ``max_rows`` remain: for plots."""
+        k = max(1, -(-len(self.time) // max_rows))
+        rows = np.unique(np.r_[np.arange(0, len(self.time), k), len(self.time) - 1]) if len(self.time) else []
+        return Result(self.columns, self.time[rows], self.values[rows], self.ok, self.message, self.wall_time,
+                      self.method, self.step_size, self.info)
 
 
 def read_csv(path: str | Path) -> Result:
