@@ -122,6 +122,13 @@ def test_bad_communication_step_is_error(plant, h):
     assert any("step size" in m for m in plant.errors())
 
 
+def test_too_many_substeps_is_error_naming_max_step(plant):
+    """A tiny max_step would need 1e8 RK4 sub-steps in one doStep: refused, not a hang."""
+    plant.initialize({"max_step": 1e-11})
+    assert status_of(lambda: plant.slave.doStep(0.0, 1e-3)) == 3
+    assert any("max_step" in m and "sub-steps" in m for m in plant.errors()), plant.messages
+
+
 def test_negative_thrust_is_clamped_counted_and_warned(plant):
     plant.initialize({"f[1]": -5.0})
     for _ in range(3):
