@@ -23,7 +23,12 @@ def _indexed(result: Result, component: str, stem: str) -> list[str]:
     return [c for c in result.columns if c.startswith(f"{component}.{stem}[")]
 
 
-def _save(fig, path: Path) -> Path:
+def _finish(fig, axes, title: str, what: str, path: Path) -> Path:
+    """Grid and legend on every panel, "title: what" over the first, then save and close."""
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="best", fontsize=8)
+    axes[0].set_title(f"{title}: {what}" if title else what)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -48,11 +53,7 @@ def plot_pose(result: Result, path: Path, title: str = "") -> Path:
         ax3.plot(t, [math.degrees(v) for v in result[c]], label=c.split(".", 1)[1])
     ax3.set_ylabel("joint angles [deg]")
     ax3.set_xlabel("time [s]")
-    for ax in (ax1, ax2, ax3):
-        ax.grid(True, alpha=0.3)
-        ax.legend(loc="best", fontsize=8)
-    ax1.set_title(f"{title}: pose states" if title else "pose states")
-    return _save(fig, path)
+    return _finish(fig, (ax1, ax2, ax3), title, "pose states", path)
 
 
 def plot_velocities(result: Result, path: Path, title: str = "") -> Path:
@@ -66,11 +67,7 @@ def plot_velocities(result: Result, path: Path, title: str = "") -> Path:
         ax2.plot(t, result[c], label=c.split(".", 1)[1])
     ax2.set_ylabel("angular rate [rad/s]")
     ax2.set_xlabel("time [s]")
-    for ax in (ax1, ax2):
-        ax.grid(True, alpha=0.3)
-        ax.legend(loc="best", fontsize=8)
-    ax1.set_title(f"{title}: velocity states" if title else "velocity states")
-    return _save(fig, path)
+    return _finish(fig, (ax1, ax2), title, "velocity states", path)
 
 
 def plot_inputs(result: Result, path: Path, title: str = "") -> Path:
@@ -86,11 +83,7 @@ def plot_inputs(result: Result, path: Path, title: str = "") -> Path:
             ax2.plot(t, result[c], label=c.split(".", 1)[1])
             ax2.set_ylabel(f"{c.split('.', 1)[1]} [{unit}]")
     ax2.set_xlabel("time [s]")
-    for ax in (ax1, ax2):
-        ax.grid(True, alpha=0.3)
-        ax.legend(loc="best", fontsize=8)
-    ax1.set_title(f"{title}: control input" if title else "control input")
-    return _save(fig, path)
+    return _finish(fig, (ax1, ax2), title, "control input", path)
 
 
 def plot_path(result: Result, path: Path, title: str = "") -> Path:
@@ -107,11 +100,7 @@ def plot_path(result: Result, path: Path, title: str = "") -> Path:
     ax2.plot(t, [math.degrees(v) for v in result["plant.phi"]], label="phi")
     ax2.set_xlabel("time [s]")
     ax2.set_ylabel("body angle [deg]")
-    for ax in (ax1, ax2):
-        ax.grid(True, alpha=0.3)
-        ax.legend(loc="best", fontsize=8)
-    ax1.set_title(f"{title}: reference vs actual path" if title else "reference vs actual path")
-    return _save(fig, path)
+    return _finish(fig, (ax1, ax2), title, "reference vs actual path", path)
 
 
 def plot_all(result: Result, out_dir: Path, stem: str, tracking: bool, title: str = "") -> list[Path]:
