@@ -86,7 +86,7 @@ def run(args: argparse.Namespace) -> int:
     if not Path(args.ssp).is_file():
         return _error(f"{args.ssp} not found (run ./build.sh to build the FMUs and SSP files)")
     try:
-        config = _config(args)
+        config = _config(args).pinned()  # the study runs these FMUs, or refuses to go on
     except ValueError as exc:
         return _error(str(exc))
     args.out.mkdir(parents=True, exist_ok=True)
@@ -197,7 +197,10 @@ def _replay(args, config) -> int:
         return _error(f"no sample {args.id} in {path}")
     if rec["status"] == "failed":
         return _error(f"sample {rec['id']} was recorded as failed: {rec['error']}")
-    again = {"id": rec["id"], "result": core.fresh_run(config, rec["deltas"])}
+    try:
+        again = {"id": rec["id"], "result": core.fresh_run(config, rec["deltas"])}
+    except core.SspChanged as exc:
+        return _error(f"{exc}; the saved samples cannot be reproduced with these FMUs")
     print(f"sample {rec['id']}: " + ", ".join(f"{k} = {v * 100:+.3f} %" for k, v in rec["deltas"].items()))
     diff = 0.0
     for _, name, label in montecarlo.WORST:

@@ -134,8 +134,12 @@ def test_a_failing_task_is_retried_then_recorded_as_failed(client):
     runner = TaskRunner(client, retries=1, progress=False)
     runner.submit("bad", core.simulate, CONFIG, {"g": 0.1})  # g is not perturbable: ValueError in the task
     runner.submit("good", core.plant_parameters, {"m_b": 0.1})
+    stale = core.StudyConfig(laps=2, ssp_digest="0" * 64)  # FMUs rebuilt since the study started
+    runner.submit("stale", core.simulate, stale, {})
     out = {tag: (value, error) for tag, value, error in runner}
     assert out["bad"][0] is None and out["bad"][1].startswith("ValueError: not perturbable: g")
+    assert out["stale"][0] is None and out["stale"][1].startswith("SspChanged:")
+    assert CONFIG.pinned().ssp_digest == core.ssp_digest(CONFIG.ssp) and len(CONFIG.pinned().ssp_digest) == 64
     assert out["good"] == ({"plant.m_b": 5.5}, None)
 
 

@@ -40,7 +40,8 @@ import os
 import threading
 import time
 from collections.abc import Mapping
-from dataclasses import asdict, dataclass, field
+import hashlib
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -82,6 +83,10 @@ class StudyConfig:
         0.5 m (half the circle's radius) and 0.5 rad (29 deg).
     growth, pos_floor, phi_floor
         Not growing: final-lap max <= (1 + growth) * previous-lap max + floor.
+    ssp_digest
+        If not empty, the SHA-256 (hex) the SSP file must have: a probe refuses to run FMUs that
+        were rebuilt since the study started (see :meth:`pinned`), so a study never mixes FMU
+        versions, and its saved samples are not resumed with other FMUs.
     """
 
     ssp: str = str(DEFAULT_SSP)
@@ -93,6 +98,7 @@ class StudyConfig:
     growth: float = 0.05
     pos_floor: float = 1e-3
     phi_floor: float = 1e-3
+    ssp_digest: str = ""
 
     def __post_init__(self) -> None:
         if self.laps < 2:
@@ -113,6 +119,10 @@ class StudyConfig:
     def to_dict(self) -> dict[str, Any]:
         """Plain values (for JSON)."""
         return asdict(self)
+
+    def pinned(self) -> "StudyConfig":
+        """This config bound to the SSP file as it is now (its :func:`ssp_digest`)."""
+        return replace(self, ssp_digest=ssp_digest(self.ssp))
 
 
 @dataclass(frozen=True)
@@ -209,6 +219,21 @@ def _key(ssp: str) -> tuple[str, int, int]:
     return (str(path), stat.st_mtime_ns, stat.st_size)
 
 
+_DIGESTS: dict[tuple[str, int, int], str] = {}
+
+
+def ssp_digest(ssp: str) -> str:
+    """SHA-256 (hex) of the SSP file (computed once per file version and process)."""
+    key = _key(ssp)
+    if key not in _DIGESTS:
+        _DIGESTS[key] = hashlib.sha256(Path(key[0]).read_bytes()).hexdigest()
+    return _DIGESTS[key]
+
+
+class SspChanged(RuntimeError):
+    """The SSP file is not the one the study was started with (the FMUs were rebuilt)."""
+
+
 def session(ssp: str) -> Session:
     """The process's :class:`~harness.master.Session` of ``ssp`` (created on first use).
 
@@ -268,6 +293,9 @@ def simulate(config: StudyConfig, deltas: Mapping[str, float] | None = None,
         :meth:`ProbeResult.to_dict`, plus ``pid`` (the process that ran it).
     """
     _quiet()
+    if config.ssp_digest and ssp_digest(config.ssp) != config.ssp_digest:
+        raise SspChanged(f"{config.ssp} changed since the study started (sha256 {ssp_digest(config.ssp)[:12]}..., "
+                         f"the study's {config.ssp_digest[:12]}...): its FMUs were rebuilt")
     options = RunOptions(stop_time=config.stop_time, step_size=config.step, parameter_set=config.scenario,
                          parameters=plant_parameters(deltas or {}), logging_on=False)
     inputs = {name: disturbance for name in DISTURBANCE_INPUTS} if disturbance is not None else None
