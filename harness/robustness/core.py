@@ -72,8 +72,8 @@ class StudyConfig:
         Parameter set of the SSP to run (``circle``: r = 1 m about (5, 5), theta = 0.5 t, phi_d = 0).
     step
         Communication step h [s]. Default 10 ms: a 3-lap probe takes ~0.7 s, so a 1000-sample
-        study is ~5 min on 2 workers (308 s measured); the nominal final-lap error is 1.2 mm at 10 ms and 0.6 mm at
-        5 ms (first order in h: the controller's outputs are held over the step).
+        study is ~5 min on 2 workers (308 s measured); the nominal final-lap error is 1.2 mm at
+        10 ms and 0.6 mm at 5 ms (first order in h: the controller's outputs are held over the step).
     laps
         Horizon in laps of the circle (>= 2: the growth test compares the last two). Default 3:
         lap 1 holds the start-up transient (the vehicle starts at rest on the circle while the
