@@ -20,6 +20,13 @@ RANGES = {"a": (-0.1, 0.1), "c": (-0.1, 0.1), "m_p": (-0.03, 0.03), "m_b": (-0.0
           "I_p": (-0.5, 0.5), "I_b": (-0.5, 0.5)}
 
 
+@pytest.fixture(scope="module", autouse=True)
+def _free_cached_sessions():
+    """Free the FMUs a probe run in this process cached (other tests count live instances)."""
+    yield
+    core.close_sessions()
+
+
 @pytest.fixture(scope="module")
 def client():
     if not os.path.isfile(CONFIG.ssp):
@@ -44,7 +51,7 @@ def test_worst_case_resimulated_alone_gives_the_saved_errors(client, tmp_path):
     replays = montecarlo.replay_worst(client, CONFIG, result)
     assert set(replays) == set(result.worst)
     assert max(v["replay_diff"] for v in replays.values()) <= 1e-9
-    nominal = core.simulate(CONFIG)
+    nominal = core.simulate(CONFIG, fresh=True)
     assert worst["result"]["e_pos"] > nominal["e_pos"]  # the perturbations do matter
     # every worker instantiated the FMUs once and reset them between its samples
     per_worker = client.run(core.cached_sessions)

@@ -34,13 +34,14 @@ function of its inputs, so a probe re-run alone gives the same numbers bit for b
 """
 from __future__ import annotations
 
+import contextlib
+import hashlib
 import logging
 import math
 import os
 import threading
 import time
-from collections.abc import Mapping
-import hashlib
+from collections.abc import Iterator, Mapping
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -262,10 +263,19 @@ def cached_sessions() -> dict[str, int]:
     return {key[0]: s.runs for key, s in _SESSIONS.items()}
 
 
-def _quiet() -> None:
-    """Silence the per-run FMU log lines (the probe's message keeps the reason of a failure)."""
-    for name in ("harness.fmu", "harness.master"):
-        logging.getLogger(name).setLevel(logging.CRITICAL)
+@contextlib.contextmanager
+def _quiet() -> Iterator[None]:
+    """Silence the FMU and master log lines during one probe (the probe's message keeps the
+    reason of a failure); the loggers' levels are restored afterwards."""
+    loggers = [logging.getLogger(name) for name in ("harness.fmu", "harness.master")]
+    levels = [lg.level for lg in loggers]
+    for lg in loggers:
+        lg.setLevel(logging.CRITICAL)
+    try:
+        yield
+    finally:
+        for lg, level in zip(loggers, levels):
+            lg.setLevel(level)
 
 
 # ----------------------------------------------------------------------------- one probe
@@ -292,7 +302,6 @@ def simulate(config: StudyConfig, deltas: Mapping[str, float] | None = None,
     dict
         :meth:`ProbeResult.to_dict`, plus ``pid`` (the process that ran it).
     """
-    _quiet()
     if config.ssp_digest and ssp_digest(config.ssp) != config.ssp_digest:
         raise SspChanged(f"{config.ssp} changed since the study started (sha256 {ssp_digest(config.ssp)[:12]}..., "
                          f"the study's {config.ssp_digest[:12]}...): its FMUs were rebuilt")
@@ -300,11 +309,12 @@ def simulate(config: StudyConfig, deltas: Mapping[str, float] | None = None,
                          parameters=plant_parameters(deltas or {}), logging_on=False)
     inputs = {name: disturbance for name in DISTURBANCE_INPUTS} if disturbance is not None else None
     start = time.perf_counter()
-    if fresh:
-        result = run_prepared(PreparedSystem(load_system(config.ssp), options), inputs=inputs)
-    else:
-        with _LOCK:
-            result = session(config.ssp).run(options, inputs=inputs)
+    with _quiet():
+        if fresh:
+            result = run_prepared(PreparedSystem(load_system(config.ssp), options), inputs=inputs)
+        else:
+            with _LOCK:
+                result = session(config.ssp).run(options, inputs=inputs)
     wall = time.perf_counter() - start
     out = judge(result, config, series=series)
     out.wall_time = wall
