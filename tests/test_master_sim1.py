@@ -8,18 +8,8 @@ import pytest
 
 from harness.master import run
 from harness.options import RunOptions
-from harness.ssp_build import CLOSED_LOOPS, build
 
-DIST = Path(__file__).resolve().parents[1] / "dist"
 TARGET = {"plant.x": 10.0, "plant.y": 8.0, "plant.phi": math.pi / 3}
-
-
-@pytest.fixture(scope="module")
-def ssp_dir(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("ssp")
-    for spec in CLOSED_LOOPS:
-        build(spec, DIST, out)
-    return out
 
 
 @pytest.mark.parametrize("loop", ["ClosedLoop", "ClosedLoopServo"])

@@ -12,18 +12,8 @@ from fmpy.ssp.ssd import read_ssd
 
 from harness.scenarios import SCENARIO_NAMES, scenario_values
 from harness.ssp import read_ssp
-from harness.ssp_build import CLOSED_LOOPS, build
+from harness.ssp_build import CLOSED_LOOPS
 from omnimav_fmu import VehicleParams
-
-DIST = Path(__file__).resolve().parents[1] / "dist"
-
-
-@pytest.fixture(scope="module")
-def ssp_dir(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("ssp")
-    for spec in CLOSED_LOOPS:
-        build(spec, DIST, out)
-    return out
 
 
 @pytest.mark.parametrize("spec", CLOSED_LOOPS, ids=lambda s: s.name)
