@@ -63,10 +63,14 @@ def controller_variables(option: int) -> tuple[Var, ...]:
         table.append(Var(name, "input", text, 0.0, unit))
     all_inputs = (*states, *(r[0] for r in refs))
     inputs = config.input_names()
-    hover = ("m_b", "m_p", "g")
+    # z starts consistent with the plant state and reference set during initialisation
+    start = (*SCALAR_PARAMETERS, *all_inputs)
     table += [
-        Var(inputs[0], "output", "Thrust command of propeller 1: compensator state z_1", unit="N", initial_from=hover),
-        Var(inputs[1], "output", "Thrust command of link 2's module: compensator state z_2", unit="N", initial_from=hover),
+        Var(inputs[0], "output", "Thrust command of propeller 1: compensator state z_1 (starts consistent with the "
+            "plant state and reference set during initialisation: the hover thrust at an equilibrium)", unit="N",
+            initial_from=start),
+        Var(inputs[1], "output", "Thrust command of link 2's module: compensator state z_2 (starts like f[1])",
+            unit="N", initial_from=start),
     ]
     if option == 2:
         table.append(Var("u_Nd", "output", "Rotor thrust difference command of link 2 (algebraic: from the inputs now)",

@@ -52,8 +52,9 @@ class Var:
     depends_on
         Outputs only: the inputs the output depends on directly (empty: none, it is a state).
     initial_from
-        Outputs only: None for ``initial="exact"`` (value = ``start``), else the parameters its
-        initial value is calculated from (``initial="calculated"``; :data:`ALL_PARAMETERS`: all).
+        Outputs only: None for ``initial="exact"`` (value = ``start``), else the parameters (and
+        inputs) its initial value is calculated from (``initial="calculated"``;
+        :data:`ALL_PARAMETERS`: every parameter).
     """
 
     name: str
