@@ -7,8 +7,8 @@ Prints, for h = 1 ms and 5 ms:
 * the three FMUs through our FMPy master (Gauss–Seidel),
 * the same FMUs through libcosimpy (its fixed-step Jacobi algorithm, loaded from the SSP),
 
-as wall times, ratios to the in-process loop and real-time factors; then where the master's
-time per communication step goes (inside each FMI call vs the master's own work), and the whole
+as wall times, ratios to the in-process loop and real-time factors; then one plant doStep
+alone, where the master's time per communication step goes (inside each FMI call vs the master's own work), and the whole
 ``omnimav simulate sim1`` process (start-up, FMU loading, plots and CSV included).
 """
 from __future__ import annotations
@@ -101,6 +101,24 @@ def master_breakdown(h: float, stop: float) -> tuple[float, dict[str, float]]:
     return total / steps * 1e6, {k: v / steps * 1e6 for k, v in inside.items()}
 
 
+def plant_do_step(h: float, calls: int = 5000) -> float:
+    """Microseconds per doStep of the plant FMU alone (hovering), through FMPy's FMU2Slave."""
+    from harness.fmu_info import FmuInfo
+    from harness.instance import FmuInstance
+
+    plant = FmuInstance("plant", FmuInfo.read(ROOT / "dist" / "OmniMavPlant.fmu"), logging_on=False)
+    try:
+        plant.setup(0.0, None)
+        plant.enter_initialization()
+        plant.exit_initialization()
+        start = time.perf_counter()
+        for k in range(calls):
+            plant.do_step(k * h, h)
+        return (time.perf_counter() - start) / calls * 1e6
+    finally:
+        plant.free()
+
+
 def cli(h: float, stop: float) -> float:
     """Wall time of the whole ``omnimav simulate sim1`` process."""
     out = ROOT / "results" / "bench"
@@ -119,6 +137,7 @@ def main() -> None:
     for h in (1e-3, 5e-3):
         a, b, c = in_process(h, stop), master(h, stop), libcosim(h, stop)
         print(f"{h * 1e3:4.0f}ms {a:10.2f}s {b:7.2f}s {b / a:6.2f} {stop / b:6.1f} {c:8.2f}s {c / a:6.2f} {stop / c:6.1f}")
+    print(f"plant FMU doStep alone, h = 1 ms: {plant_do_step(1e-3):.1f} us per call")
     per_step, inside = master_breakdown(1e-3, min(stop, 5.0))
     own = per_step - sum(inside.values())
     parts = ", ".join(f"{k} {v:.1f}" for k, v in sorted(inside.items()))
