@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from .controller import FeedbackLinearizingController
+from .controller import SINGULAR_RCOND, FeedbackLinearizingController
 from .integrate import advance
 from .reference import Reference
 from .vehicle import ArrayLike, Vehicle
@@ -140,23 +140,20 @@ def simulate_continuous(
 
     def singular(t: float, s: np.ndarray) -> float:
         out = controller.evaluate(s[:n], s[n:], reference.evaluate(t))
-        return out.condition - 2.0 * controller_singular_rcond()
+        return out.condition - 2.0 * SINGULAR_RCOND
 
-    singular.terminal = True
+    def crossing(t: float, s: np.ndarray) -> float:
+        """cos(theta_1) * u_Ns: det D has its sign, zero on the singular set."""
+        return np.cos(s[3]) * s[n + 1]
+
+    singular.terminal = crossing.terminal = True
     t_eval = np.linspace(0.0, stop_time, 2001) if t_eval is None else np.asarray(t_eval)
     sol = solve_ivp(rhs, (0.0, stop_time), np.concatenate((x0, z0)), method="DOP853", t_eval=t_eval,
-                    rtol=rtol, atol=atol, events=singular)
+                    rtol=rtol, atol=atol, events=(singular, crossing))
     failure = "" if sol.status == 0 else f"stopped at t = {sol.t[-1]:.6g} s: {sol.message}"
     x, z = sol.y[:n].T, sol.y[n:].T
     outs = [controller.evaluate(xi, zi, reference.evaluate(t)) for t, xi, zi in zip(sol.t, x, z)]
     return ClosedLoopResult(sol.t, x, z, np.array([o.u for o in outs]), np.array([o.condition for o in outs]), failure)
-
-
-def controller_singular_rcond() -> float:
-    """The controller's singularity threshold (see :data:`omnimav_fmu.controller.SINGULAR_RCOND`)."""
-    from .controller import SINGULAR_RCOND
-
-    return SINGULAR_RCOND
 
 
 def _initial_compensator(
