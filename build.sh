@@ -16,5 +16,21 @@ if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ]; then
     .venv/bin/python -m pip install --quiet -e ".[test]"
     echo "$want" > "$stamp"
 fi
-.venv/bin/python -m fmu_src.build dist
-.venv/bin/python -m harness.ssp_build dist
+# The FMUs and SSP files are rebuilt only when a source they are made from (or the pinned
+# dependencies) changed, so that dist/ stays byte-identical between runs: studies are pinned to
+# the SSP's SHA-256 and resume only on the same FMUs.
+sources=$( { echo pyproject.toml; echo build.sh; find omnimav_fmu fmu_src harness -type f \( -name '*.py' -o -name '*.c' -o -name '*.in' \) \
+          -not -path '*/__pycache__/*'; } | sort | xargs sha256sum | sha256sum | cut -d' ' -f1)
+built=dist/.sources.sha256
+outputs="OmniMavPlant OmniMavPlantServo OmniMavPlantType1 OmniMavController OmniMavControllerServo OmniMavReference"
+complete=yes
+for name in $outputs; do [ -f "dist/$name.fmu" ] || complete=no; done
+for name in ClosedLoop ClosedLoopServo; do [ -f "dist/$name.ssp" ] || complete=no; done
+if [ "$complete" = yes ] && [ -f "$built" ] && [ "$(cat "$built")" = "$sources" ]; then
+    echo "dist/ is up to date with the sources"
+else
+    rm -f "$built"
+    .venv/bin/python -m fmu_src.build dist
+    .venv/bin/python -m harness.ssp_build dist
+    echo "$sources" > "$built"
+fi

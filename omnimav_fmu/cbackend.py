@@ -126,7 +126,10 @@ class CompiledKernels:
 
     def _check(self, status: int, what: str) -> None:
         if status != 0:
-            raise FloatingPointError(f"{what}: the mass matrix is singular at this state")
+            # M(q) is positive definite for every finite q: a failed factorisation means a
+            # non-finite state (the motion diverged within the step) or non-finite parameters
+            raise FloatingPointError(f"{what}: the mass matrix could not be factored: the state is not finite "
+                                     "(the motion diverged)")
 
     def accelerations(self, q, qd, u, d) -> np.ndarray:
         """q'' (see Vehicle.accelerations)."""
