@@ -29,8 +29,15 @@ def _finish(fig, axes, title: str, what: str, path: Path) -> Path:
         ax.grid(True, alpha=0.3)
         ax.legend(loc="best", fontsize=8)
     axes[0].set_title(f"{title}: {what}" if title else what)
+    return save_figure(fig, path, dpi=110)
+
+
+def save_figure(fig, path: str | Path, dpi: int = 120) -> Path:
+    """Lay out ``fig``, write it as PNG to ``path`` (creating its folder) and close it."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=dpi)
     plt.close(fig)
     return path
 

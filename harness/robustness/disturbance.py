@@ -148,6 +148,8 @@ def plot(study: Mapping[str, Any], path: str | Path, split: float = 1.0) -> Path
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from ..plots import save_figure
+
     series = study["series"]
     fig, axes = plt.subplots(2, 2, figsize=(12, 8))
     (ax_fast, ax_slow), (ax_phi, ax_sum) = axes
@@ -181,11 +183,7 @@ def plot(study: Mapping[str, Any], path: str | Path, split: float = 1.0) -> Path
     ax_sum.set_title("(d) A_max, and the errors at a common A, vs omega")
     ax_sum.grid(True, alpha=0.3)
     ax_sum.legend(fontsize=7)
-    fig.tight_layout()
-    path = Path(path)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def v_amp(study: Mapping[str, Any], omega: float) -> float:

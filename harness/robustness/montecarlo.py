@@ -282,6 +282,8 @@ def plot_worst(replays: Mapping[str, dict[str, Any]], result: MonteCarloResult, 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from ..plots import save_figure
+
     fig, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
     labels = {k: label for k, _, label in WORST}
     for key, value in replays.items():
@@ -296,8 +298,4 @@ def plot_worst(replays: Mapping[str, dict[str, Any]], result: MonteCarloResult, 
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=7)
     fig.suptitle(f"Worst cases of {len(result.records)} combined perturbations")
-    fig.tight_layout()
-    path = Path(path)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)

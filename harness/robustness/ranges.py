@@ -203,6 +203,8 @@ def plot_extremes(series: Mapping[tuple[str, str], dict], rows: list[dict[str, A
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from ..plots import save_figure
+
     fig, axes = plt.subplots(2, 2, figsize=(11, 7), sharex=True)
     delta = {(r["parameter"], "+"): r["delta_plus"] for r in rows} | {(r["parameter"], "-"): r["delta_minus"] for r in rows}
     for (name, sign), value in sorted(series.items()):
@@ -224,9 +226,5 @@ def plot_extremes(series: Mapping[tuple[str, str], dict], rows: list[dict[str, A
         for ax in axes[:, col]:
             ax.grid(True, alpha=0.3)
             ax.legend(fontsize=7)
-    fig.tight_layout()
-    path = Path(path)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
