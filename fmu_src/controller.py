@@ -79,8 +79,8 @@ def controller_variables(option: int) -> tuple[Var, ...]:
         table.append(Var("tau_a", "output", "Servo acceleration command of joint 2 (algebraic: from the inputs now)",
                          unit="rad/s2", depends_on=all_inputs, initial_from=ALL_PARAMETERS))
     table += [
-        Var("condition", "output", "Reciprocal condition number of the column-scaled decoupling matrix D "
-            "(1 well conditioned, 0 singular)", depends_on=states, initial_from=ALL_PARAMETERS),
+        Var("condition", "output", "Reciprocal condition number of the decoupling matrix D, columns scaled by "
+            "their norms at the nominal hover (0.18 at hover, 0 singular; below 1e-3: singular)", depends_on=states, initial_from=ALL_PARAMETERS),
         Var("singular", "output", "True when D is (numerically) singular, cos(theta_1) -> 0 or u_Ns -> 0, or the "
             "state crossed that set since the last step; the controller then logs a warning (and, when D is "
             "singular, applies a bounded least-squares law)", False, type="Boolean",

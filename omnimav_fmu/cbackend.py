@@ -127,9 +127,10 @@ class CompiledKernels:
     def _check(self, status: int, what: str) -> None:
         if status != 0:
             # M(q) is positive definite for every finite q: a failed factorisation means a
-            # non-finite state (the motion diverged within the step) or non-finite parameters
-            raise FloatingPointError(f"{what}: the mass matrix could not be factored: the state is not finite "
-                                     "(the motion diverged)")
+            # non-finite state (the motion diverged) or parameters so extreme that M is
+            # numerically singular
+            raise FloatingPointError(f"{what}: the mass matrix could not be factored (the state is not finite: "
+                                     "the motion diverged; or the parameters are extreme)")
 
     def accelerations(self, q, qd, u, d) -> np.ndarray:
         """q'' (see Vehicle.accelerations)."""

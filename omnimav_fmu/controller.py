@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .config import SCALAR_PARAMETERS
 from .extension import (
     advance_compensator,
     check_extendable,
@@ -38,9 +39,11 @@ from .vehicle import ArrayLike, Vehicle
 #: the 4-integrator chain (:func:`design_gains`, checked by the tests).
 DEFAULT_POLES: tuple[float, float, float, float] = (-1.0, -1.5, -2.0, -2.5)
 
-#: Below this reciprocal condition number (1-norm, D with unit columns) the controller reports a
-#: singular configuration (cos(theta_1) -> 0 or u_Ns -> 0) and falls back to a bounded
-#: regularised least-squares law (:func:`regularised_solve`).
+#: Below this reciprocal condition number (1-norm, D with its columns scaled by their norms at the
+#: nominal hover, see :func:`conditioning`) the controller reports a singular configuration
+#: (cos(theta_1) -> 0 or u_Ns -> 0) and falls back to a bounded regularised least-squares law
+#: (:func:`regularised_solve`). Measured at equilibria: 0.18 at phi = 0, 0.040 at 60 deg, 1.0e-3
+#: at 89 deg; at phi = 17 deg with u_Ns = 0.1 N it is 1.8e-3.
 SINGULAR_RCOND = 1e-3
 
 
@@ -110,8 +113,8 @@ class ControllerOutput:
     output_derivatives
         (y', y'', y''') of the controller's model, shape (3, 3).
     condition
-        Reciprocal condition number of the column-equilibrated decoupling matrix D
-        (1: perfectly conditioned, 0: singular).
+        Reciprocal condition number of the decoupling matrix D with its columns scaled by
+        their norms at the nominal hover (:func:`conditioning`; 0.18 at hover, 0: singular).
     singular
         True when ``condition`` < SINGULAR_RCOND or D is not finite; w is then a bounded
         least-squares solution and ``message`` says why.
@@ -148,8 +151,26 @@ class FeedbackLinearizingController:
     def __init__(self, params: VehicleParams | None = None, poles: Sequence[complex] | None = None) -> None:
         self.vehicle = Vehicle(params)
         check_extendable(self.vehicle)
+        #: Column norms of D at the nominal hover: the fixed scaling of :func:`conditioning`.
+        self.column_scale = self._hover_column_norms()
         self.poles = tuple(DEFAULT_POLES if poles is None else poles)
         self.gains = gains_from_poles(self.poles)
+
+    def _hover_column_norms(self) -> np.ndarray:
+        """Column norms of D at the nominal hover; ValueError if the nominal model has none usable."""
+        q, qd, _ = self.vehicle.equilibrium(0.0, 0.0, 0.0)
+        try:
+            _, D = self.extended_coefficients(np.concatenate((q, qd)), self.initial_state())
+        except (FloatingPointError, np.linalg.LinAlgError) as exc:
+            D, reason = None, str(exc)
+        norms = None if D is None else np.sqrt((D * D).sum(axis=0))
+        if norms is None or not (np.isfinite(norms).all() and norms.all()):
+            default = VehicleParams()
+            changed = {n: getattr(self.params, n) for n in SCALAR_PARAMETERS if getattr(self.params, n) != getattr(default, n)}
+            reason = reason if norms is None else f"D at hover has column norms {norms.tolist()}"
+            raise ValueError(f"the controller's nominal model (parameters {changed or 'as Table I'}) has no usable "
+                             f"decoupling matrix at hover: {reason}")
+        return norms
 
     @property
     def params(self) -> VehicleParams:
@@ -212,7 +233,7 @@ class FeedbackLinearizingController:
         derivs = np.vstack((x[:3], drift[:3]))  # y and its derivatives 1..3 (rows), outputs as columns
         errors = ref[:, :4] - derivs.T
         target = ref[:, 4] + errors @ self.gains - drift[3]
-        condition, reason = conditioning(x, z, D)
+        condition, reason = conditioning(x, z, D, self.column_scale)
         w = regularised_solve(D, target) if reason else np.linalg.solve(D, target)
         u = np.array([z[0], z[1], w[2]])
         det = float(np.linalg.det(D)) if not reason else 0.0
@@ -234,14 +255,19 @@ class FeedbackLinearizingController:
         return advance_compensator(z, w, h)
 
 
-def conditioning(x: np.ndarray, z: np.ndarray, D: np.ndarray) -> tuple[float, str]:
-    """Reciprocal 1-norm condition number of D with unit columns, and why it is singular (or "")."""
+def conditioning(x: np.ndarray, z: np.ndarray, D: np.ndarray, scale: np.ndarray) -> tuple[float, str]:
+    """Reciprocal 1-norm condition number of D / scale, and why it is singular (or "").
+
+    ``scale`` holds fixed column norms (the nominal hover's), which make the measure independent
+    of the inputs' units while keeping what vanishes on the singular set: the u_Nd column
+    shrinks with cos(theta_1) * u_Ns. (Scaling each column by its own current norm would hide
+    exactly that.)
+    """
     if not np.isfinite(D).all():
         return 0.0, "decoupling matrix D is not finite"
-    norms = np.sqrt((D * D).sum(axis=0))
-    if not norms.all():
+    if not np.sqrt((D * D).sum(axis=0)).all():
         return 0.0, f"decoupling matrix D has a zero column ({_where(x, z)})"
-    Dn = D / norms
+    Dn = D / scale
     try:
         condition = float(1.0 / (np.abs(Dn).sum(axis=0).max() * np.abs(np.linalg.inv(Dn)).sum(axis=0).max()))
     except np.linalg.LinAlgError:

@@ -117,7 +117,7 @@ def test_failed_run_exits_non_zero_and_keeps_the_rows(tmp_path: Path) -> None:
     assert done.returncode == 1
     assert "run failed: FMU 'plant' returned Error" in done.stderr
     _, rows = read_rows(tmp_path / "sim1.csv")
-    assert rows[-1]["time"] == pytest.approx(1.23)
+    assert rows[-1]["time"] == pytest.approx(2.16)
 
 
 def test_help_starts_with_examples() -> None:

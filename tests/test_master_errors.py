@@ -83,8 +83,8 @@ def test_fmu_error_stops_the_run_keeps_rows_and_frees(ssp: Path, tmp_path: Path,
     caplog.set_level(logging.WARNING)
     result = run(ssp, RunOptions(stop_time=5.0, step_size=0.01, parameters={"plant.d_y": 30.0}, result_file=csv))
     assert not result.ok
-    assert "FMU 'plant' returned Error from fmi2DoStep at t = 1.23 s" in result.message
-    assert result.final_time == pytest.approx(1.23)
+    assert "FMU 'plant' returned Error from fmi2DoStep at t = 2.16 s" in result.message
+    assert result.final_time == pytest.approx(2.16)
     assert any("clamped to 0" in r.getMessage() for r in caplog.records if r.name == "harness.fmu")
     written = read_csv(csv)
     assert written.columns == result.columns

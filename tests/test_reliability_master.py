@@ -50,20 +50,19 @@ def _first_singular(result) -> int:
 
 # ------------------------------------------------------------------ 3. singular configurations
 def test_reference_through_90_degrees_stops_the_cli_naming_time_and_cause(tmp_path):
-    """phi_target = 2 rad (115 deg): the body turns through phi = 90 deg, cos(theta_1) through 0
-    between two samples (a sampled test of D alone never saw it: the run blew up 0.4 s later)."""
+    """phi_target = 2 rad (115 deg): the body turns towards phi = 90 deg; the controller flags the
+    ill-conditioned D before cos(theta_1) reaches 0 (it would cross between two samples at 3.77 s)."""
     done = omnimav("simulate", "sim1", "--step", "0.01", "--set", "reference.phi_target=2.0", "--no-plots",
                    "--out", str(tmp_path))
     assert done.returncode == 1, done.stderr
     message = done.stderr.strip().splitlines()[-1]
-    assert message.startswith("omnimav simulate: run failed: stopped at t = 3.77 s: controller.singular is true")
-    assert "cos(theta_1) went from 0.00313 to -0.00102" in message
+    assert message.startswith("omnimav simulate: run failed: stopped at t = 3.7 s: controller.singular is true")
+    assert "decoupling matrix D is singular (1/cond = 0.000982" in message and "cos(theta_1) = 0.0294" in message
     assert "Error" not in done.stderr  # no FMU failed: the master stopped on the flag
     written = read_csv(tmp_path / "sim1.csv")  # the rows up to the stop
-    assert written.time[-1] == pytest.approx(3.77) and len(written.time) == 378
+    assert written.time[-1] == pytest.approx(3.7) and len(written.time) == 371
     _first_singular(written)
-    k = len(written.time) - 1
-    assert written["plant.theta[1]"][k - 1] > -math.pi / 2 > written["plant.theta[1]"][k]
+    assert (written["plant.theta[1]"] > -math.pi / 2).all()  # stopped ahead of the singular set
     # --through-singular keeps going (and then the loop does blow up)
     through = omnimav("simulate", "sim1", "--step", "0.01", "--set", "reference.phi_target=2.0", "--no-plots",
                       "--through-singular", "--out", str(tmp_path / "through"))
@@ -77,11 +76,11 @@ def test_reference_at_90_degrees_stops_on_the_ill_conditioned_matrix(tmp_path):
     result = run(SSP, RunOptions(stop_time=20.0, step_size=0.01, parameters={"reference.phi_target": 1.5708},
                                  stop_when=STOP, result_file=csv))
     assert not result.ok
-    assert result.message.startswith("stopped at t = 10.86 s: controller.singular is true")
-    assert "decoupling matrix D is singular (1/cond = 0.000997" in result.message
+    assert result.message.startswith("stopped at t = 7.17 s: controller.singular is true")
+    assert "decoupling matrix D is singular (1/cond = 0.000991" in result.message
     assert result["controller.condition"][-1] < 1e-3 <= result["controller.condition"][:-1].min()
     np.testing.assert_array_equal(read_csv(csv).values, result.values)
-    assert result.info["failed_at"] == pytest.approx(10.86)
+    assert result.info["failed_at"] == pytest.approx(7.17)
 
 
 def test_thrust_through_zero_stops_naming_u_ns(tmp_path):
@@ -98,12 +97,13 @@ def test_thrust_through_zero_stops_naming_u_ns(tmp_path):
     assert free.ok and free["controller.singular"].sum() >= 1
 
 
-def test_in_process_sampled_loop_flags_the_same_crossing():
-    """The library's sampled-data loop (the master's yardstick) stops at the same instant."""
+def test_in_process_sampled_loop_stops_at_the_same_instant():
+    """The library's sampled-data loop (the master's yardstick) stops at the same instant, for the
+    same reason."""
     res = simulate_sampled(Vehicle(VehicleParams()), FeedbackLinearizingController(), Reference(phi_target=2.0),
                            np.zeros(10), 0.01, 5.0)
-    assert res.failure.startswith("singular configuration at t = 3.77 s: crossed the singular set")
-    assert "cos(theta_1)" in res.failure
+    assert res.failure.startswith("singular configuration at t = 3.7 s: decoupling matrix D is singular")
+    assert "cos(theta_1) = 0.0294" in res.failure
 
 
 def test_stop_when_must_name_boolean_outputs():
