@@ -148,22 +148,25 @@ def test_negative_thrust_is_clamped_counted_and_warned(plant):
         other.free()
 
 
+def _trajectory(inst: Instance, steps: int = 20) -> list:
+    """States and clamp count after each of ``steps`` steps of 10 ms."""
+    out = []
+    for _ in range(steps):
+        inst.step(0.01)
+        out.append(inst.get((*STATES, "clamp_count")))
+    return out
+
+
 def test_fmu_state_round_trip_is_bit_for_bit(plant):
     plant.initialize({**dict(zip(STARTS, X0)), "f[1]": -1.0, "u_Ns": U[1], "u_Nd": U[2]})
     for _ in range(10):
         plant.step(0.01)
     state = plant.slave.getFMUstate()
     t_saved = plant.time
-    first = []
-    for _ in range(20):
-        plant.step(0.01)
-        first.append(plant.get((*STATES, "clamp_count")))
+    first = _trajectory(plant)
     plant.slave.setFMUstate(state)
     plant.time = t_saved
-    second = []
-    for _ in range(20):
-        plant.step(0.01)
-        second.append(plant.get((*STATES, "clamp_count")))
+    second = _trajectory(plant)
     assert first == second
     assert first[-1][-1] == 30
     # Serialised state restored into a second instance continues identically.
@@ -173,10 +176,7 @@ def test_fmu_state_round_trip_is_bit_for_bit(plant):
         other.initialize()
         other.slave.setFMUstate(other.slave.deSerializeFMUstate(blob))
         other.time = t_saved
-        third = []
-        for _ in range(20):
-            other.step(0.01)
-            third.append(other.get((*STATES, "clamp_count")))
+        third = _trajectory(other)
         assert third == first
     finally:
         other.free()
