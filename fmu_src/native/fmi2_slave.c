@@ -1,0 +1,508 @@
+/* Generic FMI 2.0 co-simulation layer of the native FMUs (see slave.h).
+ *
+ * Behaves like the PythonFMU slaves' TableSlave (fmu_src/runtime.py) behind the status shim:
+ * every failure is an fmi2Error with a logged message naming the variable and value; the
+ * instance stays usable (a later call may succeed); FMU state is a copy of the values, the time
+ * and the model's data. No String variables, no directional derivatives, no input derivatives,
+ * no asynchronous steps. */
+#include "slave.h"
+
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "common.h"
+
+#define MESSAGE_SIZE 2048
+
+/* Serialized FMU state: this header, then SlaveCore, then the model data. */
+typedef struct {
+    char guid[64];
+    size_t core_size, model_size;
+} StateHeader;
+
+typedef struct {
+    SlaveCore core;
+    unsigned char model[]; /* model_data_size() bytes */
+} SavedState;
+
+void slave_log(Slave *s, fmi2Status status, const char *format, ...)
+{
+    if (status > s->call_status) s->call_status = status;
+    if (status == fmi2OK && !s->logging_on) return;
+    if (s->callbacks == NULL || s->callbacks->logger == NULL) return;
+    char text[MESSAGE_SIZE], escaped[2 * MESSAGE_SIZE];
+    int n = snprintf(text, sizeof text, "%s '%s': ", MODEL_NAME, s->instance_name);
+    va_list args;
+    va_start(args, format);
+    vsnprintf(text + n, sizeof text - (size_t)n, format, args);
+    va_end(args);
+    /* the message is a printf format for the host: a literal % is written %% */
+    size_t j = 0;
+    for (size_t i = 0; text[i] && j + 2 < sizeof escaped; ++i) {
+        if (text[i] == '%') escaped[j++] = '%';
+        escaped[j++] = text[i];
+    }
+    escaped[j] = '\0';
+    const char *category = status == fmi2OK ? "logAll" : status == fmi2Warning ? "logStatusWarning" : "logStatusError";
+    s->callbacks->logger(s->callbacks->componentEnvironment, s->instance_name, status, category, escaped);
+}
+
+/* Start an FMI call: reset the worst logged status. */
+static Slave *begin(fmi2Component c)
+{
+    Slave *s = (Slave *)c;
+    if (s != NULL) s->call_status = fmi2OK;
+    return s;
+}
+
+/* End an FMI call with the worse of ``status`` and what was logged during it. */
+static fmi2Status finish(Slave *s, fmi2Status status)
+{
+    return status > s->call_status ? status : s->call_status;
+}
+
+static void restart(Slave *s)
+{
+    memset(&s->core, 0, sizeof s->core);
+    for (int vr = 0; vr < N_VARS; ++vr) s->core.values[vr] = VAR_START[vr];
+    s->core.dirty = 1;
+    memset(s->model, 0, model_data_size());
+}
+
+/* ------------------------------------------------------------------------ life cycle */
+const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
+const char *fmi2GetVersion(void) { return fmi2Version; }
+
+fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nCategories, const fmi2String categories[])
+{
+    Slave *s = begin(c);
+    (void)nCategories; (void)categories;
+    if (s == NULL) return fmi2Error;
+    s->logging_on = loggingOn;
+    return fmi2OK;
+}
+
+fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
+                              fmi2String fmuResourceLocation, const fmi2CallbackFunctions *functions,
+                              fmi2Boolean visible, fmi2Boolean loggingOn)
+{
+    (void)fmuResourceLocation; (void)visible;
+    Slave probe = {.callbacks = functions, .instance_name = (char *)(instanceName ? instanceName : "?")};
+    if (fmuType != fmi2CoSimulation) {
+        slave_error(&probe, "this FMU is for co-simulation only (fmuType = %d)", (int)fmuType);
+        return NULL;
+    }
+    if (fmuGUID == NULL || strcmp(fmuGUID, MODEL_GUID) != 0) {
+        slave_error(&probe, "GUID %s does not match this FMU's %s", fmuGUID ? fmuGUID : "(null)", MODEL_GUID);
+        return NULL;
+    }
+    Slave *s = calloc(1, sizeof *s);
+    char *name = s ? strdup(probe.instance_name) : NULL;
+    void *model = s ? calloc(1, model_data_size() ? model_data_size() : 1) : NULL;
+    if (s == NULL || name == NULL || model == NULL) {
+        free(s); free(name); free(model);
+        slave_error(&probe, "out of memory");
+        return NULL;
+    }
+    s->instance_name = name;
+    s->model = model;
+    s->callbacks = functions;
+    s->logging_on = loggingOn;
+    restart(s);
+    return s;
+}
+
+void fmi2FreeInstance(fmi2Component c)
+{
+    Slave *s = (Slave *)c;
+    if (s == NULL) return;
+    free(s->model);
+    free(s->instance_name);
+    free(s);
+}
+
+fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance,
+                               fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime)
+{
+    Slave *s = begin(c);
+    (void)toleranceDefined; (void)tolerance; (void)stopTimeDefined; (void)stopTime;
+    if (s == NULL) return fmi2Error;
+    if (!isfinite(startTime)) {
+        char text[32];
+        format_repr(startTime, text, sizeof text);
+        slave_error(s, "start time %s must be finite", text);
+        return fmi2Error;
+    }
+    s->core.time = startTime;
+    return finish(s, fmi2OK);
+}
+
+fmi2Status fmi2EnterInitializationMode(fmi2Component c)
+{
+    Slave *s = begin(c);
+    return s == NULL ? fmi2Error : fmi2OK;
+}
+
+fmi2Status fmi2ExitInitializationMode(fmi2Component c)
+{
+    Slave *s = begin(c);
+    if (s == NULL) return fmi2Error;
+    s->core.dirty = 1;
+    if (model_initialize(s) != 0) {
+        s->core.failed = 1;
+        return finish(s, fmi2Error);
+    }
+    s->core.initialized = 1;
+    s->core.failed = 0;
+    return finish(s, fmi2OK);
+}
+
+fmi2Status fmi2Terminate(fmi2Component c) { return begin(c) == NULL ? fmi2Error : fmi2OK; }
+
+fmi2Status fmi2Reset(fmi2Component c)
+{
+    Slave *s = begin(c);
+    if (s == NULL) return fmi2Error;
+    restart(s);
+    return fmi2OK;
+}
+
+/* ------------------------------------------------------------------------ values */
+static const char *const TYPE_NAMES[] = {"Real", "Integer", "Boolean"};
+
+/* Check a value reference for access as ``type``; log and return -1 if it is not one. */
+static int check_reference(Slave *s, fmi2ValueReference vr, int type)
+{
+    if (vr >= N_VARS) {
+        slave_error(s, "no variable has value reference %u", vr);
+        return -1;
+    }
+    if (VAR_TYPE[vr] != type) {
+        slave_error(s, "%s (value reference %u) is a %s, not a %s", VAR_NAME[vr], vr, TYPE_NAMES[VAR_TYPE[vr]], TYPE_NAMES[type]);
+        return -1;
+    }
+    return 0;
+}
+
+static fmi2Status get_values(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, int type, double *out)
+{
+    Slave *s = begin(c);
+    if (s == NULL) return fmi2Error;
+    int outputs = 0;
+    for (size_t i = 0; i < nvr; ++i) {
+        if (check_reference(s, vr[i], type)) return finish(s, fmi2Error);
+        outputs |= VAR_CAUSALITY[vr[i]] == CAUSALITY_OUTPUT;
+    }
+    if (outputs && model_outputs(s, vr, nvr) != 0) return finish(s, fmi2Error);
+    for (size_t i = 0; i < nvr; ++i) out[i] = s->core.values[vr[i]];
+    return finish(s, fmi2OK);
+}
+
+fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[])
+{
+    return get_values(c, vr, nvr, TYPE_REAL, value);
+}
+
+fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[])
+{
+    double buffer[N_VARS];
+    if (nvr > N_VARS) return fmi2Error;
+    fmi2Status status = get_values(c, vr, nvr, TYPE_INTEGER, buffer);
+    for (size_t i = 0; i < nvr && status <= fmi2Warning; ++i) value[i] = (fmi2Integer)buffer[i];
+    return status;
+}
+
+fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[])
+{
+    double buffer[N_VARS];
+    if (nvr > N_VARS) return fmi2Error;
+    fmi2Status status = get_values(c, vr, nvr, TYPE_BOOLEAN, buffer);
+    for (size_t i = 0; i < nvr && status <= fmi2Warning; ++i) value[i] = buffer[i] != 0.0;
+    return status;
+}
+
+static fmi2Status no_strings(fmi2Component c, size_t nvr)
+{
+    Slave *s = begin(c);
+    if (s == NULL) return fmi2Error;
+    if (nvr == 0) return fmi2OK;
+    slave_error(s, "this FMU has no String variables");
+    return fmi2Error;
+}
+
+fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2String value[])
+{
+    (void)vr; (void)value;
+    return no_strings(c, nvr);
+}
+
+/* Store one value: outputs are refused, parameters fixed after initialisation, Reals must be finite. */
+static void set_value(Slave *s, fmi2ValueReference vr, double value)
+{
+    char text[32], kept[32];
+    const char *name = VAR_NAME[vr];
+    format_repr(value, text, sizeof text);
+    if (VAR_CAUSALITY[vr] == CAUSALITY_OUTPUT) {
+        slave_error(s, "%s is an output and cannot be set", name);
+        return;
+    }
+    if (VAR_CAUSALITY[vr] == CAUSALITY_PARAMETER && s->core.initialized) {
+        slave_error(s, "parameter %s is fixed: set it before initialisation (ignored %s)", name, text);
+        return;
+    }
+    if (VAR_TYPE[vr] == TYPE_REAL && !isfinite(value)) {
+        format_repr(s->core.values[vr], kept, sizeof kept);
+        slave_error(s, "%s %s = %s is not finite; keeping %s",
+                    VAR_CAUSALITY[vr] == CAUSALITY_INPUT ? "input" : "parameter", name, text, kept);
+        return;
+    }
+    s->core.values[vr] = value;
+    s->core.dirty = 1;
+}
+
+static fmi2Status set_values(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, int type,
+                             const fmi2Real *reals, const fmi2Integer *integers, const fmi2Boolean *booleans)
+{
+    Slave *s = begin(c);
+    if (s == NULL) return fmi2Error;
+    for (size_t i = 0; i < nvr; ++i) {
+        if (check_reference(s, vr[i], type)) continue;
+        double value = reals ? reals[i] : integers ? (double)integers[i] : (booleans[i] != fmi2False);
+        set_value(s, vr[i], value);
+    }
+    return finish(s, fmi2OK);
+}
+
+fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[])
+{
+    return set_values(c, vr, nvr, TYPE_REAL, value, NULL, NULL);
+}
+
+fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[])
+{
+    return set_values(c, vr, nvr, TYPE_INTEGER, NULL, value, NULL);
+}
+
+fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Boolean value[])
+{
+    return set_values(c, vr, nvr, TYPE_BOOLEAN, NULL, NULL, value);
+}
+
+fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[])
+{
+    (void)vr; (void)value;
+    return no_strings(c, nvr);
+}
+
+/* ------------------------------------------------------------------------ stepping */
+fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2Real communicationStepSize,
+                      fmi2Boolean noSetFMUStatePriorToCurrentPoint)
+{
+    Slave *s = begin(c);
+    (void)noSetFMUStatePriorToCurrentPoint;
+    if (s == NULL) return fmi2Error;
+    char t[32], h[32];
+    format_repr(currentCommunicationPoint, t, sizeof t);
+    format_repr(communicationStepSize, h, sizeof h);
+    if (!s->core.initialized) {
+        slave_error(s, "doStep before a successful initialisation");
+        return fmi2Error;
+    }
+    if (!(isfinite(communicationStepSize) && communicationStepSize > 0.0)) {
+        slave_error(s, "communication step size %s must be finite and > 0", h);
+        return fmi2Error;
+    }
+    if (!isfinite(currentCommunicationPoint)) {
+        slave_error(s, "communication point %s must be finite", t);
+        return fmi2Error;
+    }
+    if (model_step(s, currentCommunicationPoint, communicationStepSize) != 0) return finish(s, fmi2Error);
+    s->core.time = currentCommunicationPoint + communicationStepSize;
+    s->core.dirty = 1;
+    return finish(s, fmi2OK);
+}
+
+fmi2Status fmi2CancelStep(fmi2Component c)
+{
+    Slave *s = begin(c);
+    if (s == NULL) return fmi2Error;
+    slave_error(s, "fmi2CancelStep: doStep is synchronous, there is no step to cancel");
+    return fmi2Error;
+}
+
+static fmi2Status no_status(fmi2Component c, int kind)
+{
+    Slave *s = begin(c);
+    if (s == NULL) return fmi2Error;
+    slave_error(s, "status kind %d is not provided (doStep is synchronous)", kind);
+    return fmi2Discard;
+}
+
+fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value)
+{
+    (void)value;
+    return no_status(c, (int)s);
+}
+
+fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind kind, fmi2Real *value)
+{
+    Slave *s = begin(c);
+    if (s == NULL) return fmi2Error;
+    if (kind != fmi2LastSuccessfulTime) return no_status(c, (int)kind);
+    *value = s->core.time;
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value)
+{
+    (void)value;
+    return no_status(c, (int)s);
+}
+
+fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind kind, fmi2Boolean *value)
+{
+    Slave *s = begin(c);
+    if (s == NULL) return fmi2Error;
+    if (kind != fmi2Terminated) return no_status(c, (int)kind);
+    *value = fmi2False;
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value)
+{
+    (void)value;
+    return no_status(c, (int)s);
+}
+
+/* ------------------------------------------------------------------------ unsupported capabilities */
+static fmi2Status unsupported(fmi2Component c, const char *function, const char *capability)
+{
+    Slave *s = begin(c);
+    if (s == NULL) return fmi2Error;
+    slave_error(s, "%s is not supported (modelDescription.xml: %s)", function, capability);
+    return fmi2Error;
+}
+
+fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown_ref[], size_t nUnknown,
+                                        const fmi2ValueReference vKnown_ref[], size_t nKnown,
+                                        const fmi2Real dvKnown[], fmi2Real dvUnknown[])
+{
+    (void)vUnknown_ref; (void)nUnknown; (void)vKnown_ref; (void)nKnown; (void)dvKnown; (void)dvUnknown;
+    return unsupported(c, "fmi2GetDirectionalDerivative", "providesDirectionalDerivative is false");
+}
+
+fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                       const fmi2Integer order[], const fmi2Real value[])
+{
+    (void)vr; (void)nvr; (void)order; (void)value;
+    return unsupported(c, "fmi2SetRealInputDerivatives", "canInterpolateInputs is false");
+}
+
+fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                        const fmi2Integer order[], fmi2Real value[])
+{
+    (void)vr; (void)nvr; (void)order; (void)value;
+    return unsupported(c, "fmi2GetRealOutputDerivatives", "maxOutputDerivativeOrder is 0");
+}
+
+/* ------------------------------------------------------------------------ FMU state */
+static size_t saved_size(void) { return sizeof(SavedState) + model_data_size(); }
+
+fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *state)
+{
+    Slave *s = begin(c);
+    if (s == NULL || state == NULL) return fmi2Error;
+    SavedState *saved = *state != NULL ? (SavedState *)*state : malloc(saved_size());
+    if (saved == NULL) {
+        slave_error(s, "out of memory for the FMU state");
+        return fmi2Error;
+    }
+    saved->core = s->core;
+    memcpy(saved->model, s->model, model_data_size());
+    *state = saved;
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state)
+{
+    Slave *s = begin(c);
+    if (s == NULL) return fmi2Error;
+    if (state == NULL) {
+        slave_error(s, "fmi2SetFMUstate: no state given");
+        return fmi2Error;
+    }
+    const SavedState *saved = (const SavedState *)state;
+    s->core = saved->core;
+    memcpy(s->model, saved->model, model_data_size());
+    return fmi2OK;
+}
+
+fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *state)
+{
+    (void)c;
+    if (state != NULL) {
+        free(*state);
+        *state = NULL;
+    }
+    return fmi2OK;
+}
+
+static StateHeader state_header(void)
+{
+    StateHeader header;
+    memset(&header, 0, sizeof header);
+    snprintf(header.guid, sizeof header.guid, "%s", MODEL_GUID);
+    header.core_size = sizeof(SlaveCore);
+    header.model_size = model_data_size();
+    return header;
+}
+
+fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate state, size_t *size)
+{
+    (void)state;
+    if (begin(c) == NULL) return fmi2Error;
+    *size = sizeof(StateHeader) + saved_size();
+    return fmi2OK;
+}
+
+fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate state, fmi2Byte serializedState[], size_t size)
+{
+    Slave *s = begin(c);
+    if (s == NULL) return fmi2Error;
+    if (state == NULL || size < sizeof(StateHeader) + saved_size()) {
+        slave_error(s, "fmi2SerializeFMUstate: no state or a buffer of %zu bytes (needs %zu)", size,
+                    sizeof(StateHeader) + saved_size());
+        return fmi2Error;
+    }
+    StateHeader header = state_header();
+    memcpy(serializedState, &header, sizeof header);
+    memcpy(serializedState + sizeof header, state, saved_size());
+    return fmi2OK;
+}
+
+fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size, fmi2FMUstate *state)
+{
+    Slave *s = begin(c);
+    if (s == NULL) return fmi2Error;
+    StateHeader expected = state_header(), found;
+    if (size != sizeof found + saved_size()) {
+        slave_error(s, "serialized FMU state has %zu bytes, this FMU's have %zu", size, sizeof found + saved_size());
+        return fmi2Error;
+    }
+    memcpy(&found, serializedState, sizeof found);
+    if (memcmp(&found, &expected, sizeof found) != 0) {
+        slave_error(s, "serialized FMU state is from another FMU (GUID %.63s, this FMU's is %s)", found.guid, MODEL_GUID);
+        return fmi2Error;
+    }
+    SavedState *saved = malloc(saved_size());
+    if (saved == NULL) {
+        slave_error(s, "out of memory for the FMU state");
+        return fmi2Error;
+    }
+    memcpy(saved, serializedState + sizeof found, saved_size());
+    *state = saved;
+    return fmi2OK;
+}

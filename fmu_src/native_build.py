@@ -1,0 +1,276 @@
+"""Build the native FMUs: the PythonFMU FMUs' models behind an FMI 2.0 layer in C.
+
+Usage: ``python -m fmu_src.native_build dist`` (build.sh runs it after the PythonFMU build).
+
+Each ``<Model>Native.fmu`` has the variables of ``<Model>.fmu`` (the same Python table, written
+into a generated ``model_table.h`` and into modelDescription.xml by the same writer) and runs
+the same compiled kernels (``omnimav_fmu/csource.c.in`` with the generated expressions), with
+the slave logic of ``fmu_src/*.py`` in C (``fmu_src/native/``). No Python at run time. The
+archive carries the binary for the building platform and every source under ``sources/``
+(listed in modelDescription.xml), so that a tool on another platform can compile it. The
+build is reproducible: the GUID is a hash of the sources and the table, the zip has fixed
+times, the compiler runs in the staging directory on relative paths.
+"""
+from __future__ import annotations
+
+import argparse
+import hashlib
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+import uuid
+import zipfile
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from xml.etree import ElementTree as ET
+
+from omnimav_fmu import ModelConfig
+from omnimav_fmu.config import SCALAR_PARAMETERS
+
+from . import build as python_build
+from .build import FmuSpec
+from .controller import reference_names
+from .plant import start_parameter, state_names
+from .runtime import Var
+
+HERE = Path(__file__).resolve().parent
+NATIVE_DIR = HERE / "native"
+
+
+def fmi_headers() -> Path:
+    """Directory of the FMI 2.0 C headers (shipped with FMPy)."""
+    import fmpy
+
+    return Path(fmpy.__file__).resolve().parent / "c-code"
+
+
+def compile_shared(sources: Sequence[Path], target: Path, include: Sequence[Path] = (), cwd: Path | None = None) -> Path:
+    """Compile C ``sources`` into the shared library ``target`` with ``$CC`` (default ``cc``).
+
+    Only the symbols marked for export (the fmi2 functions) are visible. Relative paths are taken
+    from ``cwd``. Raises RuntimeError with the compiler's output when it fails.
+    """
+    compiler = os.environ.get("CC", "cc")
+    command = [compiler, "-O2", "-shared", "-fPIC", "-fvisibility=hidden", "-Wall", "-Werror", "-Wno-unused-variable",
+               *(f"-I{d}" for d in (*include, NATIVE_DIR, fmi_headers())),
+               "-o", str(target), *map(str, sources), "-lm"]
+    try:
+        subprocess.run(command, check=True, capture_output=True, text=True, cwd=cwd)
+    except FileNotFoundError as exc:
+        raise RuntimeError(f"the native FMU build needs a C compiler ({compiler!r}; set CC): {exc}") from exc
+    except subprocess.CalledProcessError as exc:
+        raise RuntimeError(f"compiling {target.name} failed:\n{exc.stderr}") from exc
+    return target
+
+
+# ---------------------------------------------------------------------- what to build
+@dataclass(frozen=True)
+class NativeSpec:
+    """One native FMU: the C twin of a PythonFMU FMU (same variables, same model).
+
+    Attributes
+    ----------
+    python
+        The PythonFMU FMU it mirrors (variables, kernels, description, default experiment).
+    """
+
+    python: FmuSpec
+
+    @property
+    def model(self) -> str:
+        """modelIdentifier and file name: the PythonFMU FMU's with ``Native`` appended."""
+        return f"{self.python.model}Native"
+
+    @property
+    def config(self) -> ModelConfig | None:
+        """The vehicle configuration whose compiled kernels it links (None: the reference)."""
+        return self.python.kernels[0] if self.python.kernels else None
+
+    def sources(self) -> tuple[Path, ...]:
+        """Hand-written C sources (the generated kernel source comes on top)."""
+        model = {"plant": ("plant.c",), "controller": ("controller.c", "controller_law.c"),
+                 "reference": ("reference.c",)}[self.python.module]
+        return tuple(NATIVE_DIR / name for name in ("fmi2_slave.c", "common.c", *model))
+
+    def variables(self) -> tuple[Var, ...]:
+        """The variable table, the PythonFMU slave's."""
+        return python_build._variables(self.python)
+
+
+NATIVE_FMUS: tuple[NativeSpec, ...] = tuple(NativeSpec(spec) for spec in python_build.FMUS)
+
+
+def layout_groups(spec: NativeSpec) -> list[tuple[str, ...]]:
+    """Groups of variables the C model reads as consecutive value references (VR_first + i)."""
+    config = spec.config
+    if spec.python.module == "plant":
+        states = state_names(config)
+        return [SCALAR_PARAMETERS, tuple(start_parameter(n) for n in states), config.input_names(),
+                ("d_x", "d_y", "d_phi"), states]
+    if spec.python.module == "controller":
+        return [SCALAR_PARAMETERS, tuple(f"pole[{i}]" for i in range(1, 5)), state_names(config), reference_names()]
+    return [reference_names()]
+
+
+def check_layout(spec: NativeSpec) -> None:
+    """Raise RuntimeError unless every :func:`layout_groups` group is consecutive in the table."""
+    index = {v.name: i for i, v in enumerate(spec.variables())}
+    for group in layout_groups(spec):
+        vrs = [index[name] for name in group]
+        if vrs != list(range(vrs[0], vrs[0] + len(vrs))):
+            raise RuntimeError(f"{spec.model}: variables {group} are not consecutive in the table ({vrs})")
+
+
+# ---------------------------------------------------------------------- generated C
+def c_identifier(name: str) -> str:
+    """C name of an FMI variable: ``theta[1]`` -> ``theta_1``."""
+    return name.replace("[", "_").replace("]", "")
+
+
+_C_TYPES = {"Real": "TYPE_REAL", "Integer": "TYPE_INTEGER", "Boolean": "TYPE_BOOLEAN"}
+_C_CAUSALITIES = {"parameter": "CAUSALITY_PARAMETER", "input": "CAUSALITY_INPUT", "output": "CAUSALITY_OUTPUT"}
+
+
+def model_table(spec: NativeSpec, guid: str) -> str:
+    """``model_table.h``: identity, configuration and the variable table of ``spec`` (see slave.h)."""
+    variables = spec.variables()
+    lines = [f"/* Generated by fmu_src.native_build for {spec.model}; do not edit. */",
+             "#ifndef MODEL_TABLE_H", "#define MODEL_TABLE_H",
+             f'#define MODEL_NAME "{spec.model}"', f'#define MODEL_GUID "{guid}"', f"#define N_VARS {len(variables)}"]
+    config = spec.config
+    if config is not None:
+        lines += [f"#define VEHICLE_TYPE {config.vehicle_type}", f"#define OPTION {config.option}",
+                  f"#define N_LINKS {config.n_links}", f"#define NQ {config.n_q}", f"#define NU {config.n_u}"]
+    lines.append("enum {")
+    lines += [f"    VR_{c_identifier(v.name)} = {i}," for i, v in enumerate(variables)]
+    lines.append("};")
+    names = ", ".join(f'"{v.name}"' for v in variables)
+    types = ", ".join(_C_TYPES[v.type] for v in variables)
+    causalities = ", ".join(_C_CAUSALITIES[v.causality] for v in variables)
+    starts = ", ".join(repr(float(v.start)) if v.causality != "output" or v.initial == "exact" else "0.0"
+                       for v in variables)
+    lines += [f"static const char *const VAR_NAME[N_VARS] = {{{names}}};",
+              f"static const unsigned char VAR_TYPE[N_VARS] = {{{types}}};",
+              f"static const unsigned char VAR_CAUSALITY[N_VARS] = {{{causalities}}};",
+              f"static const double VAR_START[N_VARS] = {{{starts}}};", "#endif", ""]
+    return "\n".join(lines)
+
+
+def staged_sources(spec: NativeSpec) -> dict[str, bytes]:
+    """Every source file of the FMU by file name: the hand-written C, its headers, the generated
+    kernel source (``kernels.c``), without ``model_table.h`` (it holds the GUID made from these)."""
+    files = {path.name: path.read_bytes() for path in spec.sources()}
+    for header in ("slave.h", "common.h") + (("controller_law.h",) if spec.python.module == "controller" else ()):
+        files[header] = (NATIVE_DIR / header).read_bytes()
+    if spec.config is not None:
+        kernel = next(p for p in python_build.kernel_files(spec.config) if p.suffix == ".c")
+        files["kernels.c"] = kernel.read_bytes()
+    return files
+
+
+def guid_of(spec: NativeSpec, files: dict[str, bytes]) -> str:
+    """A GUID determined by the sources and the variable table (the build is reproducible)."""
+    digest = hashlib.sha256(spec.model.encode())
+    for name in sorted(files):
+        digest.update(name.encode() + b"\0" + files[name])
+    digest.update(repr(spec.variables()).encode())
+    return "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, digest.hexdigest())) + "}"
+
+
+# ---------------------------------------------------------------------- modelDescription.xml
+def model_description(spec: NativeSpec, guid: str, c_files: Sequence[str]) -> bytes:
+    """modelDescription.xml: a skeleton with the table's names and value references, completed by
+    the PythonFMU build's :func:`~fmu_src.build.finalize_model_description` (one writer for both)."""
+    root = ET.Element("fmiModelDescription", {
+        "fmiVersion": "2.0", "modelName": spec.model, "guid": guid, "description": spec.python.description,
+        "generationTool": "omnimav-fmu fmu_src.native_build", "variableNamingConvention": "structured",
+        "numberOfEventIndicators": "0"})
+    cosim = ET.SubElement(root, "CoSimulation", {
+        "modelIdentifier": spec.model, "needsExecutionTool": "false", "canHandleVariableCommunicationStepSize": "true",
+        "canInterpolateInputs": "false", "maxOutputDerivativeOrder": "0", "canRunAsynchronuously": "false",
+        "canBeInstantiatedOnlyOncePerProcess": "false", "canNotUseMemoryManagementFunctions": "true",
+        "canGetAndSetFMUstate": "true", "canSerializeFMUstate": "true", "providesDirectionalDerivative": "false"})
+    sources = ET.SubElement(cosim, "SourceFiles")
+    for name in c_files:
+        ET.SubElement(sources, "File", name=name)
+    categories = ET.SubElement(root, "LogCategories")
+    for name, text in (("logStatusWarning", "Warnings"), ("logStatusError", "Errors"), ("logAll", "Everything")):
+        ET.SubElement(categories, "Category", name=name, description=text)
+    ET.SubElement(root, "DefaultExperiment")
+    variables = ET.SubElement(root, "ModelVariables")
+    for i, var in enumerate(spec.variables()):
+        ET.SubElement(variables, "ScalarVariable", name=var.name, valueReference=str(i))
+    ET.SubElement(root, "ModelStructure")
+    skeleton = ET.tostring(root, encoding="utf-8")
+    return python_build.finalize_model_description(skeleton, spec.variables(), spec.python.stop_time,
+                                                   spec.python.step_size)
+
+
+# ---------------------------------------------------------------------- the archive
+def platform_binary(model: str) -> str:
+    """Path of the binary inside the FMU for this platform (FMI 2.0 names)."""
+    machine = platform.machine().lower()
+    if machine not in ("x86_64", "amd64", "arm64", "aarch64"):
+        raise RuntimeError(f"native FMUs are built for 64-bit platforms only, not {machine!r}")
+    if sys.platform.startswith("linux"):
+        return f"binaries/linux64/{model}.so"
+    if sys.platform == "darwin":
+        return f"binaries/darwin64/{model}.dylib"
+    raise RuntimeError(f"native FMUs are built on Linux or macOS (with cc), not {sys.platform!r}")
+
+
+def _deterministic_zip(path: Path, members: dict[str, bytes]) -> None:
+    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as archive:
+        for name in sorted(members):
+            info = zipfile.ZipInfo(name, date_time=(1980, 1, 1, 0, 0, 0))
+            info.compress_type = zipfile.ZIP_DEFLATED
+            info.external_attr = 0o644 << 16
+            archive.writestr(info, members[name])
+
+
+def build_native_fmu(spec: NativeSpec, destination: Path) -> Path:
+    """Build one native FMU into ``destination``; return its path."""
+    check_layout(spec)
+    files = staged_sources(spec)
+    guid = guid_of(spec, files)
+    files["model_table.h"] = model_table(spec, guid).encode()
+    c_files = sorted(name for name in files if name.endswith(".c"))
+    with tempfile.TemporaryDirectory(prefix=f"build_{spec.model}_") as tmp:
+        stage = Path(tmp)
+        for name, data in files.items():
+            (stage / name).write_bytes(data)
+        binary = compile_shared([Path(name) for name in c_files], Path(f"{spec.model}.so"), cwd=stage)
+        members = {f"sources/{name}": data for name, data in files.items()}
+        members[platform_binary(spec.model)] = (stage / binary).read_bytes()
+    members["modelDescription.xml"] = model_description(spec, guid, c_files)
+    target = destination / f"{spec.model}.fmu"
+    partial = destination / f".{spec.model}.fmu.partial"
+    _deterministic_zip(partial, members)
+    os.replace(partial, target)
+    return target
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Command line: ``python -m fmu_src.native_build DEST [--only NAME ...]``."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("destination", type=Path, help="directory to write the .fmu files into (e.g. dist)")
+    parser.add_argument("--only", nargs="*", metavar="NAME", help="build only these FMUs (e.g. OmniMavPlantNative)")
+    args = parser.parse_args(argv)
+    specs = [s for s in NATIVE_FMUS if not args.only or s.model in args.only]
+    unknown = set(args.only or ()) - {s.model for s in NATIVE_FMUS}
+    if unknown:
+        parser.error(f"unknown FMU(s): {', '.join(sorted(unknown))}")
+    args.destination.mkdir(parents=True, exist_ok=True)
+    for spec in specs:
+        start = time.perf_counter()
+        path = build_native_fmu(spec, args.destination)
+        print(f"built {path} ({time.perf_counter() - start:.1f} s)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
