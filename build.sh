@@ -16,25 +16,30 @@ if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ]; then
     .venv/bin/python -m pip install --quiet -e ".[test]"
     echo "$want" > "$stamp"
 fi
-# The FMUs and SSP files are rebuilt only when a source they are made from (the library, the
-# slaves, the SSP writer and what it imports, the pinned dependencies) changed, so that dist/
+# The FMUs (PythonFMU and native) and SSP files are rebuilt only when a source they are made
+# from (the library, the slaves, the SSP writer and what it imports, the pinned dependencies) changed, so that dist/
 # stays byte-identical between runs: studies are pinned to the SSP's SHA-256 and resume only on
 # the same FMUs.
 ssp_sources="harness/ssp_build.py harness/ssp.py harness/scenarios.py harness/connections.py harness/fmu_info.py
              harness/options.py harness/system.py"
 sources=$( { printf '%s\n' pyproject.toml build.sh $ssp_sources; find omnimav_fmu fmu_src -type f \
-             \( -name '*.py' -o -name '*.c' -o -name '*.in' \) -not -path '*/__pycache__/*'; } |
+             \( -name '*.py' -o -name '*.c' -o -name '*.h' -o -name '*.in' \) -not -path '*/__pycache__/*'; } |
           sort | xargs sha256sum | sha256sum | cut -d' ' -f1)
 built=dist/.sources.sha256
 outputs="OmniMavPlant OmniMavPlantServo OmniMavPlantType1 OmniMavController OmniMavControllerServo OmniMavReference"
 complete=yes
-for name in $outputs; do [ -f "dist/$name.fmu" ] || complete=no; done
-for name in ClosedLoop ClosedLoopServo; do [ -f "dist/$name.ssp" ] || complete=no; done
+for name in $outputs; do
+    for suffix in "" Native; do [ -f "dist/$name$suffix.fmu" ] || complete=no; done
+done
+for name in ClosedLoop ClosedLoopServo; do
+    for suffix in "" Native; do [ -f "dist/$name$suffix.ssp" ] || complete=no; done
+done
 if [ "$complete" = yes ] && [ -f "$built" ] && [ "$(cat "$built")" = "$sources" ]; then
     echo "dist/ is up to date with the sources"
 else
     rm -f "$built"
     .venv/bin/python -m fmu_src.build dist
+    .venv/bin/python -m fmu_src.native_build dist
     .venv/bin/python -m harness.ssp_build dist
     echo "$sources" > "$built"
 fi

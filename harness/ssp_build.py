@@ -1,4 +1,4 @@
-"""Write ``dist/ClosedLoop.ssp`` and ``dist/ClosedLoopServo.ssp`` from the FMUs in ``dist/``.
+"""Write ``dist/ClosedLoop.ssp``, ``dist/ClosedLoopServo.ssp`` and their native twins from the FMUs in ``dist/``.
 
 Usage: ``python -m harness.ssp_build dist`` (build.sh runs it after the FMU build).
 
@@ -45,12 +45,21 @@ class ClosedLoopSpec:
         return VehicleParams(option=self.option)
 
 
-CLOSED_LOOPS: tuple[ClosedLoopSpec, ...] = (
-    ClosedLoopSpec("ClosedLoop", "OmniMavPlant.fmu", "OmniMavController.fmu", "OmniMavReference.fmu", 2,
-                   "Type 2, N = 2, coupled-rotor module (option 2) under dynamic feedback linearisation"),
-    ClosedLoopSpec("ClosedLoopServo", "OmniMavPlantServo.fmu", "OmniMavControllerServo.fmu", "OmniMavReference.fmu", 1,
-                   "Type 2, N = 2, servo on joint 2 (option 1) under dynamic feedback linearisation"),
-)
+def _loops(suffix: str, kind: str) -> tuple[ClosedLoopSpec, ...]:
+    """The option 2 and option 1 loops of one FMU set (``suffix`` of the FMU and SSP names)."""
+    return (
+        ClosedLoopSpec(f"ClosedLoop{suffix}", f"OmniMavPlant{suffix}.fmu", f"OmniMavController{suffix}.fmu",
+                       f"OmniMavReference{suffix}.fmu", 2,
+                       f"Type 2, N = 2, coupled-rotor module (option 2) under dynamic feedback linearisation ({kind})"),
+        ClosedLoopSpec(f"ClosedLoopServo{suffix}", f"OmniMavPlantServo{suffix}.fmu", f"OmniMavControllerServo{suffix}.fmu",
+                       f"OmniMavReference{suffix}.fmu", 1,
+                       f"Type 2, N = 2, servo on joint 2 (option 1) under dynamic feedback linearisation ({kind})"),
+    )
+
+
+#: The PythonFMU loops (ClosedLoop, ClosedLoopServo) and the same loops of the native FMUs
+#: (ClosedLoopNative, ClosedLoopServoNative).
+CLOSED_LOOPS: tuple[ClosedLoopSpec, ...] = _loops("", "PythonFMU FMUs") + _loops("Native", "native C FMUs")
 
 
 def closed_loop_connections(fmus: dict[str, Path]) -> list[Connection]:

@@ -1,7 +1,9 @@
 """Helpers of the FMU tests (tests/test_fmu_*.py): load the built FMUs with FMPy, by name.
 
 Nothing here imports the build (``fmu_src``): the FMUs are loaded from ``dist/`` as any host
-would. If ``dist/`` lacks an FMU, it is built once in a separate process.
+would. If ``dist/`` lacks an FMU, they are built once in a separate process. Every PythonFMU
+FMU has a native twin (``<name>Native``, same variables and model, FMI layer in C): the tests
+parametrized over :data:`FMU_NAMES` run on both.
 """
 from __future__ import annotations
 
@@ -26,8 +28,10 @@ from harness import pythonfmu_guard
 
 ROOT = Path(__file__).resolve().parents[1]
 DIST = ROOT / "dist"
-FMU_NAMES = ("OmniMavPlant", "OmniMavPlantServo", "OmniMavPlantType1", "OmniMavController",
-             "OmniMavControllerServo", "OmniMavReference")
+PYTHONFMU_NAMES = ("OmniMavPlant", "OmniMavPlantServo", "OmniMavPlantType1", "OmniMavController",
+                   "OmniMavControllerServo", "OmniMavReference")
+NATIVE_NAMES = tuple(f"{name}Native" for name in PYTHONFMU_NAMES)
+FMU_NAMES = PYTHONFMU_NAMES + NATIVE_NAMES
 STATUS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
 
 _EXTRACTED: dict[str, str] = {}
@@ -36,8 +40,19 @@ _EXTRACTED: dict[str, str] = {}
 def fmu_path(name: str) -> Path:
     """Path of a built FMU (building all of them in a subprocess if one is missing)."""
     if not all((DIST / f"{n}.fmu").is_file() for n in FMU_NAMES):
-        subprocess.run([sys.executable, "-m", "fmu_src.build", str(DIST)], cwd=ROOT, check=True)
+        for build in ("fmu_src.build", "fmu_src.native_build"):
+            subprocess.run([sys.executable, "-m", build, str(DIST)], cwd=ROOT, check=True)
     return DIST / f"{name}.fmu"
+
+
+def with_native(names: Sequence[str]) -> tuple[str, ...]:
+    """``names`` followed by their native twins."""
+    return (*names, *(f"{n}Native" for n in names))
+
+
+def python_twin(name: str) -> str:
+    """The PythonFMU FMU a name stands for (``OmniMavPlantNative`` -> ``OmniMavPlant``)."""
+    return name.removesuffix("Native")
 
 
 def _unzipped(name: str) -> str:
@@ -158,4 +173,5 @@ def status_of(call) -> int:
     return 0
 
 
-__all__ = ["DIST", "FMU_NAMES", "Instance", "cleanup", "fmu_path", "status_of"]
+__all__ = ["DIST", "FMU_NAMES", "NATIVE_NAMES", "PYTHONFMU_NAMES", "Instance", "cleanup", "fmu_path", "python_twin",
+           "status_of", "with_native"]

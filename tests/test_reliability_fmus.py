@@ -12,10 +12,10 @@ import math
 
 import pytest
 
-from fmu_support import FMU_NAMES, Instance, status_of
+from fmu_support import FMU_NAMES, Instance, python_twin, status_of, with_native
 
-PLANTS = ("OmniMavPlant", "OmniMavPlantServo", "OmniMavPlantType1")
-CONTROLLERS = ("OmniMavController", "OmniMavControllerServo")
+PLANTS = with_native(("OmniMavPlant", "OmniMavPlantServo", "OmniMavPlantType1"))
+CONTROLLERS = with_native(("OmniMavController", "OmniMavControllerServo"))
 POSITIVE = ("m_b", "m_p", "I_b", "I_p", "a", "b", "c", "a11", "g")
 NON_FINITE = (math.nan, math.inf, -math.inf)
 
@@ -35,8 +35,8 @@ def _invalid_parameters():
         cases += [(fmu, "max_step", 0.0), (fmu, "max_step", -1e-3)]
     for fmu in CONTROLLERS:
         cases += [(fmu, "pole[1]", 0.0), (fmu, "pole[3]", 0.5)]
-    cases += [("OmniMavReference", "mode", 3), ("OmniMavReference", "mode", -1),
-              ("OmniMavReference", "radius", 0.0), ("OmniMavReference", "radius", -1.0)]
+    for fmu in with_native(("OmniMavReference",)):
+        cases += [(fmu, "mode", 3), (fmu, "mode", -1), (fmu, "radius", 0.0), (fmu, "radius", -1.0)]
     return cases
 
 
@@ -125,9 +125,11 @@ def test_bad_communication_step_is_error_and_the_fmu_goes_on(fmu, h):
 
 
 @pytest.mark.parametrize("fmu, negative, zero", [
-    ("OmniMavPlantServo", {"u_Ns": -3.0}, {"u_Ns": 0.0}),
-    ("OmniMavPlantType1", {"f[2]": -1.0, "f[3]": -2.0}, {"f[2]": 0.0, "f[3]": 0.0}),
-    ("OmniMavPlant", {"f[1]": -1.0, "u_Ns": -1e-12}, {"f[1]": 0.0, "u_Ns": 0.0}),
+    (fmu, negative, zero) for twin, negative, zero in [
+        ("OmniMavPlantServo", {"u_Ns": -3.0}, {"u_Ns": 0.0}),
+        ("OmniMavPlantType1", {"f[2]": -1.0, "f[3]": -2.0}, {"f[2]": 0.0, "f[3]": 0.0}),
+        ("OmniMavPlant", {"f[1]": -1.0, "u_Ns": -1e-12}, {"f[1]": 0.0, "u_Ns": 0.0}),
+    ] for fmu in with_native((twin,))
 ])
 def test_negative_thrust_is_clamped_counted_and_warned_on_every_plant(fmu, negative, zero):
     clamped, driven = Instance(fmu, "clamped"), Instance(fmu, "zero")
@@ -204,7 +206,7 @@ def _drive(fmu: str):
         return inputs
     if fmu in PLANTS:
         thrusts = {"OmniMavPlant": ("f[1]", "u_Ns", "u_Nd"), "OmniMavPlantServo": ("f[1]", "u_Ns", "tau_a"),
-                   "OmniMavPlantType1": ("f[1]", "f[2]", "f[3]")}[fmu]
+                   "OmniMavPlantType1": ("f[1]", "f[2]", "f[3]")}[python_twin(fmu)]
 
         def inputs(k: int) -> dict[str, float]:
             # one thrust negative every third step: the clamp counter rolls back too
@@ -217,7 +219,7 @@ def _drive(fmu: str):
 def _parameters(fmu: str) -> dict[str, float]:
     """Non-default parameters: the state is then restored into an instance initialised with the
     defaults, whose model must be rebuilt from the restored parameters."""
-    if fmu == "OmniMavReference":
+    if python_twin(fmu) == "OmniMavReference":
         return {"mode": 2, "phi_rate": 1.3}
     if fmu in PLANTS:
         return {"theta0[1]": 0.3, "omega0": 0.2, "m_b": 5.4, "max_step": 2e-3}

@@ -242,21 +242,27 @@ fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 /* Store one value: outputs are refused, parameters fixed after initialisation, Reals must be finite. */
 static void set_value(Slave *s, fmi2ValueReference vr, double value)
 {
-    char text[32], kept[32];
     const char *name = VAR_NAME[vr];
+    int causality = VAR_CAUSALITY[vr];
+    if (causality == CAUSALITY_INPUT && VAR_TYPE[vr] == TYPE_REAL && isfinite(value)) { /* the hot path */
+        s->core.values[vr] = value;
+        s->core.dirty = 1;
+        return;
+    }
+    char text[32], kept[32];
     format_repr(value, text, sizeof text);
-    if (VAR_CAUSALITY[vr] == CAUSALITY_OUTPUT) {
+    if (causality == CAUSALITY_OUTPUT) {
         slave_error(s, "%s is an output and cannot be set", name);
         return;
     }
-    if (VAR_CAUSALITY[vr] == CAUSALITY_PARAMETER && s->core.initialized) {
+    if (causality == CAUSALITY_PARAMETER && s->core.initialized) {
         slave_error(s, "parameter %s is fixed: set it before initialisation (ignored %s)", name, text);
         return;
     }
     if (VAR_TYPE[vr] == TYPE_REAL && !isfinite(value)) {
         format_repr(s->core.values[vr], kept, sizeof kept);
-        slave_error(s, "%s %s = %s is not finite; keeping %s",
-                    VAR_CAUSALITY[vr] == CAUSALITY_INPUT ? "input" : "parameter", name, text, kept);
+        slave_error(s, "%s %s = %s is not finite; keeping %s", causality == CAUSALITY_INPUT ? "input" : "parameter",
+                    name, text, kept);
         return;
     }
     s->core.values[vr] = value;
@@ -304,19 +310,19 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
     Slave *s = begin(c);
     (void)noSetFMUStatePriorToCurrentPoint;
     if (s == NULL) return fmi2Error;
-    char t[32], h[32];
-    format_repr(currentCommunicationPoint, t, sizeof t);
-    format_repr(communicationStepSize, h, sizeof h);
+    char text[32];
     if (!s->core.initialized) {
         slave_error(s, "doStep before a successful initialisation");
         return fmi2Error;
     }
     if (!(isfinite(communicationStepSize) && communicationStepSize > 0.0)) {
-        slave_error(s, "communication step size %s must be finite and > 0", h);
+        format_repr(communicationStepSize, text, sizeof text);
+        slave_error(s, "communication step size %s must be finite and > 0", text);
         return fmi2Error;
     }
     if (!isfinite(currentCommunicationPoint)) {
-        slave_error(s, "communication point %s must be finite", t);
+        format_repr(currentCommunicationPoint, text, sizeof text);
+        slave_error(s, "communication point %s must be finite", text);
         return fmi2Error;
     }
     if (model_step(s, currentCommunicationPoint, communicationStepSize) != 0) return finish(s, fmi2Error);

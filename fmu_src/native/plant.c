@@ -84,15 +84,14 @@ int model_step(Slave *s, double t, double h)
     PlantData *m = s->model;
     const double *v = s->core.values;
     double u[NU], x[NX];
-    char ts[32], hs[32], value[32];
-    format_repr(t, ts, sizeof ts);
-    format_repr(h, hs, sizeof hs);
+    char ts[32], hs[32], value[32]; /* formatted for messages only */
     memcpy(u, v + VR_f_1, sizeof u);
     for (int i = 0; i < N_LINKS; ++i) {
         int negative = u[i] < 0.0;
         if (negative) {
             if (!m->clamped[i]) {
                 format_repr(u[i], value, sizeof value);
+                format_repr(t, ts, sizeof ts);
                 slave_warning(s, "input %s = %s N < 0 at t = %s s: clamped to 0 (a propeller pushes one way; "
                               "counted in clamp_count)", VAR_NAME[VR_f_1 + i], value, ts);
             }
@@ -103,19 +102,21 @@ int model_step(Slave *s, double t, double h)
     }
     int n = substeps(s, t, h, m->max_step);
     if (n < 0) return -1;
-    if (advance(m->x, u, v + VR_d_x, h, n, m->p, x) != 0) {
-        slave_error(s, "doStep(%s, %s) failed: the mass matrix could not be factored (the state is not finite: the "
-                    "motion diverged; or the parameters are extreme)", ts, hs);
-        return -1;
-    }
+    int failed = advance(m->x, u, v + VR_d_x, h, n, m->p, x) != 0;
     char bad[512] = "";
-    for (int i = 0; i < NX; ++i)
+    for (int i = 0; i < NX && !failed; ++i)
         if (!isfinite(x[i])) {
             if (bad[0]) strncat(bad, ", ", sizeof bad - strlen(bad) - 1);
             strncat(bad, VAR_NAME[VR_x + i], sizeof bad - strlen(bad) - 1);
         }
-    if (bad[0]) {
-        slave_error(s, "state %s became non-finite in doStep(%s, %s); state kept at t = %s", bad, ts, hs, ts);
+    if (failed || bad[0]) {
+        format_repr(t, ts, sizeof ts);
+        format_repr(h, hs, sizeof hs);
+        if (failed)
+            slave_error(s, "doStep(%s, %s) failed: the mass matrix could not be factored (the state is not finite: "
+                        "the motion diverged; or the parameters are extreme)", ts, hs);
+        else
+            slave_error(s, "state %s became non-finite in doStep(%s, %s); state kept at t = %s", bad, ts, hs, ts);
         return -1;
     }
     memcpy(m->x, x, sizeof x);
