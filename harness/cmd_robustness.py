@@ -8,7 +8,7 @@ Examples::
     omnimav robustness replay --id 17                  # one saved sample re-simulated alone
     omnimav robustness montecarlo --scheduler tcp://10.0.0.5:8786 --samples 1000
 
-Every probe is a co-simulation of the FMUs of dist/ClosedLoop.ssp on the circle (r = 1 m,
+Every probe is a co-simulation of the FMUs of dist/ClosedLoopNative.ssp (--ssp) on the circle (r = 1 m,
 theta = 0.5 t, phi_d = 0) over --laps laps with the step --step, run as a Dask task on a
 LocalCluster of --workers processes (default: one per CPU) or on the cluster at --scheduler.
 Admissible (ranges): the run completes, the controller never flags a singular configuration,
@@ -38,7 +38,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     common = argparse.ArgumentParser(add_help=False)
     g = common.add_argument_group("study")
     g.add_argument("--out", type=Path, default=DEFAULT_OUT, help=f"output directory (default: {DEFAULT_OUT})")
-    g.add_argument("--ssp", type=Path, default=core.DEFAULT_SSP, help="closed-loop SSP (default: dist/ClosedLoop.ssp)")
+    g.add_argument("--ssp", type=Path, default=core.DEFAULT_SSP, help="closed-loop SSP (default: dist/ClosedLoopNative.ssp; dist/ClosedLoop.ssp: the PythonFMU FMUs)")
     g.add_argument("--step", type=float, default=core.StudyConfig.step, help="communication step h [s] (default: 0.01)")
     g.add_argument("--laps", type=int, default=core.StudyConfig.laps, help="horizon in laps of 4*pi s (default: 3)")
     g.add_argument("--pos-bound", type=float, default=core.StudyConfig.pos_bound,

@@ -2,7 +2,8 @@
 
 Examples::
 
-    omnimav simulate sim1                       # Sim 1 on dist/ClosedLoop.ssp, results in results/
+    omnimav simulate sim1                       # Sim 1 on dist/ClosedLoopNative.ssp, results in results/
+    omnimav simulate sim1 --ssp dist/ClosedLoop.ssp   # the same on the PythonFMU FMUs
     omnimav simulate circle --step 0.005 --method jacobi
     omnimav simulate sim1 --set plant.m_b=5.2 --set controller.pole[1]=-0.8
     omnimav simulate circle-attitude --ssp dist/ClosedLoopServo.ssp --out /tmp/servo
@@ -19,6 +20,7 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
+from .background_plots import BackgroundPlotter
 from .connections import ConnectionError
 from .master import PreparedSystem, load_system, run_prepared
 from .options import METHODS, RunOptions
@@ -27,8 +29,9 @@ from .parameters import ParameterError, parse_assignment
 from .scenarios import SCENARIO_NAMES, TRACKING, get_scenario
 from .summary import format_summary, summarize
 
-#: The SSP run when --ssp is not given.
-DEFAULT_SSP = Path(__file__).resolve().parents[1] / "dist" / "ClosedLoop.ssp"
+#: The SSP run when --ssp is not given: the native FMUs (the PythonFMU FMUs' C twins: same
+#: variables, same results to ~1e-12, about 7x faster; dist/ClosedLoop.ssp runs the PythonFMU ones).
+DEFAULT_SSP = Path(__file__).resolve().parents[1] / "dist" / "ClosedLoopNative.ssp"
 
 #: The run stops (exit status 1) when this output is true: the controller's singular flag.
 STOP_WHEN = "controller.singular"
@@ -72,6 +75,13 @@ def _error(message: str) -> int:
 def run(args: argparse.Namespace) -> int:
     """Run the scenario; 0 on success, 1 if the run failed, 2 for bad arguments."""
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    if args.no_plots:
+        return _run(args, None)
+    with BackgroundPlotter() as plotter:  # forked now: imports matplotlib while the FMUs step
+        return _run(args, plotter)
+
+
+def _run(args: argparse.Namespace, plotter: BackgroundPlotter | None) -> int:
     ssp = args.ssp if args.ssp is not None else DEFAULT_SSP
     try:
         overrides = dict(parse_assignment(a) for a in args.assignments)
@@ -93,8 +103,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         stop_when = (STOP_WHEN,) if not args.through_singular and STOP_WHEN.split(".")[0] in system.components else ()
         options = RunOptions(stop_time=stop, step_size=step, method=args.method, parameter_set=parameter_set,
-                             parameters=overrides, output_interval=args.output_interval, result_file=csv_path,
-                             stop_when=stop_when)
+                             parameters=overrides, output_interval=args.output_interval, stop_when=stop_when)
         options = replace(options, progress=not args.quiet and options.n_steps >= PROGRESS_MIN_STEPS)
         prepared = PreparedSystem(system, options)
     except (ValueError, KeyError, ConnectionError, ParameterError, AlgebraicLoopError) as exc:
@@ -103,19 +112,17 @@ def run(args: argparse.Namespace) -> int:
         print(prepared.describe(), end="\n\n")
     print(f"{scenario.description}\n  {ssp.name}, {args.method}, h = {step:g} s, stop = {stop:g} s")
     result = run_prepared(prepared)
+    plotting = plotter is not None and len(result.time) > 1
+    if plotting:
+        plotter.draw(result, out_dir, args.scenario, args.scenario in TRACKING, title=args.scenario)
+    result.to_csv(csv_path)  # while the figures are drawn
     print(format_summary(summarize(result)))
     print(f"  results: {csv_path}")
-    if not args.no_plots and len(result.time) > 1:
-        for path in _plots(result, out_dir, args.scenario, scenario.description):
+    if plotting:
+        for path in plotter.files():
             print(f"  figure:  {path}")
     print(f"  animate: .venv/bin/omnimav animate {csv_path}   (a GIF of the run)")
     if not result.ok:
         print(f"omnimav simulate: run failed: {result.message}", file=sys.stderr)
         return 1
     return 0
-
-
-def _plots(result, out_dir: Path, name: str, title: str) -> list[Path]:
-    from .plots import plot_all
-
-    return plot_all(result, out_dir, name, name in TRACKING, title=name)

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import csv
 import math
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -115,9 +116,13 @@ def test_failed_run_exits_non_zero_and_keeps_the_rows(tmp_path: Path) -> None:
     done = omnimav("simulate", "sim1", "--step", "0.01", "--stop", "3", "--set", "plant.d_y=30",
                    "--through-singular", "--out", str(tmp_path))
     assert done.returncode == 1
-    assert "run failed: FMU 'plant' returned Error" in done.stderr
+    failed = re.search(r"run failed: FMU 'plant' returned Error from fmi2DoStep at t = (\S+) s", done.stderr)
+    assert failed, done.stderr
+    # the rows end at the failed step (after 1.22 s of singular D the two FMU sets' round-off
+    # grows apart and they diverge at different times: 2.16 s PythonFMU, 2.61 s native)
+    assert 2.0 < float(failed.group(1)) < 3.0
     _, rows = read_rows(tmp_path / "sim1.csv")
-    assert rows[-1]["time"] == pytest.approx(2.16)
+    assert rows[-1]["time"] == pytest.approx(float(failed.group(1)))
 
 
 def test_help_starts_with_examples() -> None:

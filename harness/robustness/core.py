@@ -54,8 +54,9 @@ from ..master import PreparedSystem, Session, load_system, run_prepared
 from ..options import RunOptions
 from ..scenarios import get_scenario
 
-#: The closed-loop SSP the studies run (built by ./build.sh).
-DEFAULT_SSP = Path(__file__).resolve().parents[2] / "dist" / "ClosedLoop.ssp"
+#: The closed-loop SSP the studies run (built by ./build.sh): the native FMUs (same variables and
+#: results as the PythonFMU FMUs of dist/ClosedLoop.ssp, which ``--ssp`` selects).
+DEFAULT_SSP = Path(__file__).resolve().parents[2] / "dist" / "ClosedLoopNative.ssp"
 
 #: Plant inputs the pose disturbance drives (the same d(t) in each).
 DISTURBANCE_INPUTS: tuple[str, ...] = ("plant.d_x", "plant.d_y", "plant.d_phi")
