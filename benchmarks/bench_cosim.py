@@ -4,12 +4,14 @@ Run: ``.venv/bin/python benchmarks/bench_cosim.py [--stop 20]`` (after ``./build
 Prints, for h = 1 ms and 5 ms:
 
 * the in-process sampled-data loop (omnimav_fmu.closed_loop.simulate_sampled, same semantics),
-* the three FMUs through our FMPy master (Gauss–Seidel),
+* the three FMUs through our FMPy master (Gauss–Seidel), for the native FMUs
+  (dist/ClosedLoopNative.ssp) and the PythonFMU FMUs (dist/ClosedLoop.ssp),
 * the same FMUs through libcosimpy (its fixed-step Jacobi algorithm, loaded from the SSP),
 
-as wall times, ratios to the in-process loop and real-time factors; then one plant doStep
-alone, where the master's time per communication step goes (inside each FMI call vs the master's own work), and the whole
-``omnimav simulate sim1`` process (start-up, FMU loading, plots and CSV included).
+as wall times, ratios to the in-process loop and real-time factors; then one plant and one
+controller doStep alone for each set, where the master's time per communication step goes
+(inside each FMI call vs the master's own work), and the whole ``omnimav simulate sim1`` process
+(start-up, FMU loading, plots and CSV included).
 """
 from __future__ import annotations
 
@@ -22,7 +24,11 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-SSP = ROOT / "dist" / "ClosedLoop.ssp"
+#: The two FMU sets: SSP and the FMU name suffix.
+SETS: dict[str, tuple[Path, str]] = {
+    "native": (ROOT / "dist" / "ClosedLoopNative.ssp", "Native"),
+    "PythonFMU": (ROOT / "dist" / "ClosedLoop.ssp", ""),
+}
 
 
 def in_process(h: float, stop: float) -> float:
@@ -39,25 +45,25 @@ def in_process(h: float, stop: float) -> float:
     return time.perf_counter() - start
 
 
-def master(h: float, stop: float) -> float:
-    """Wall time of our master on the SSP (FMU loading included)."""
+def master(ssp: Path, h: float, stop: float) -> float:
+    """Wall time of our master on ``ssp`` (FMU loading included)."""
     from harness.master import run
     from harness.options import RunOptions
 
     start = time.perf_counter()
-    result = run(SSP, RunOptions(stop_time=stop, step_size=h, parameter_set="sim1"))
+    result = run(ssp, RunOptions(stop_time=stop, step_size=h, parameter_set="sim1"))
     wall = time.perf_counter() - start
     if not result.ok:
         raise RuntimeError(result.message)
     return wall
 
 
-def libcosim(h: float, stop: float) -> float:
-    """Wall time of libcosimpy's simulate_until on the SSP, measured in a child process."""
+def libcosim(ssp: Path, h: float, stop: float) -> float:
+    """Wall time of libcosimpy's simulate_until on ``ssp``, measured in a child process."""
     script = textwrap.dedent(f"""
         import time
         from libcosimpy.CosimExecution import CosimExecution
-        ex = CosimExecution.from_ssp_file({str(SSP)!r}, step_size=int(round({h} * 1e9)))
+        ex = CosimExecution.from_ssp_file({str(ssp)!r}, step_size=int(round({h} * 1e9)))
         start = time.perf_counter()
         assert ex.simulate_until(target_time=int(round({stop} * 1e9)))
         print("WALL", time.perf_counter() - start)
@@ -66,7 +72,7 @@ def libcosim(h: float, stop: float) -> float:
     return float(next(line for line in done.stdout.splitlines() if line.startswith("WALL")).split()[1])
 
 
-def master_breakdown(h: float, stop: float) -> tuple[float, dict[str, float]]:
+def master_breakdown(ssp: Path, h: float, stop: float) -> tuple[float, dict[str, float]]:
     """Master's time per step and the part of it spent inside each FMU's FMI calls [us]."""
     import harness.instance as instance
     from harness.master import run
@@ -92,7 +98,7 @@ def master_breakdown(h: float, stop: float) -> tuple[float, dict[str, float]]:
         timed(cls, name)
     try:
         start = time.perf_counter()
-        run(SSP, RunOptions(stop_time=stop, step_size=h, parameter_set="sim1"))
+        run(ssp, RunOptions(stop_time=stop, step_size=h, parameter_set="sim1"))
         total = time.perf_counter() - start
     finally:
         for (cls, name), original in originals.items():
@@ -101,30 +107,36 @@ def master_breakdown(h: float, stop: float) -> tuple[float, dict[str, float]]:
     return total / steps * 1e6, {k: v / steps * 1e6 for k, v in inside.items()}
 
 
-def plant_do_step(h: float, calls: int = 5000) -> float:
-    """Microseconds per doStep of the plant FMU alone (hovering), through FMPy's FMU2Slave."""
+def do_step_alone(fmu: str, h: float, calls: int = 5000) -> float:
+    """Microseconds per (set one input, doStep) of one FMU alone, at its start values (hover),
+    through the master's bare ctypes calls; setting an input makes the controller evaluate its law."""
     from harness.fmu_info import FmuInfo
     from harness.instance import FmuInstance
 
-    plant = FmuInstance("plant", FmuInfo.read(ROOT / "dist" / "OmniMavPlant.fmu"), logging_on=False)
+    inst = FmuInstance("alone", FmuInfo.read(ROOT / "dist" / f"{fmu}.fmu"), logging_on=False)
     try:
-        plant.setup(0.0, None)
-        plant.enter_initialization()
-        plant.exit_initialization()
+        inst.setup(0.0, None)
+        inst.enter_initialization()
+        inst.exit_initialization()
+        first_input = next(v.name for v in inst.info.model_description.modelVariables if v.causality == "input")
+        port = inst.port([first_input])
+        value = port.read()
         start = time.perf_counter()
         for k in range(calls):
-            plant.do_step(k * h, h)
+            port.write(value)
+            inst.do_step(k * h, h)
         return (time.perf_counter() - start) / calls * 1e6
     finally:
-        plant.free()
+        inst.free()
 
 
-def cli(h: float, stop: float) -> float:
-    """Wall time of the whole ``omnimav simulate sim1`` process."""
+def cli(h: float, stop: float, ssp: Path | None = None) -> float:
+    """Wall time of the whole ``omnimav simulate sim1`` process (default SSP unless ``ssp``)."""
     out = ROOT / "results" / "bench"
+    command = [str(ROOT / ".venv" / "bin" / "omnimav"), "simulate", "sim1", "--step", str(h), "--stop", str(stop),
+               "--out", str(out), "--quiet"] + (["--ssp", str(ssp)] if ssp else [])
     start = time.perf_counter()
-    subprocess.run([str(ROOT / ".venv" / "bin" / "omnimav"), "simulate", "sim1", "--step", str(h), "--stop", str(stop),
-                    "--out", str(out)], check=True, capture_output=True)
+    subprocess.run(command, check=True, capture_output=True)
     return time.perf_counter() - start
 
 
@@ -132,19 +144,28 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--stop", type=float, default=20.0, help="simulated time [s] (default 20)")
     stop = parser.parse_args().stop
-    print(f"Sim 1, {stop:g} s simulated")
-    print(f"{'h':>6s} {'in-process':>11s} {'master':>8s} {'ratio':>6s} {'RTF':>6s} {'libcosim':>9s} {'ratio':>6s} {'RTF':>6s}")
+    print(f"Sim 1, {stop:g} s simulated; ratio = wall time / in-process loop's, RTF = real-time factor")
+    header = "".join(f" | {name + ' master':>17s} ratio   RTF | {'libcosim':>8s} ratio" for name in SETS)
+    print(f"{'h':>6s} {'in-process':>10s}{header}")
     for h in (1e-3, 5e-3):
-        a, b, c = in_process(h, stop), master(h, stop), libcosim(h, stop)
-        print(f"{h * 1e3:4.0f}ms {a:10.2f}s {b:7.2f}s {b / a:6.2f} {stop / b:6.1f} {c:8.2f}s {c / a:6.2f} {stop / c:6.1f}")
-    print(f"plant FMU doStep alone, h = 1 ms: {plant_do_step(1e-3):.1f} us per call")
-    per_step, inside = master_breakdown(1e-3, min(stop, 5.0))
-    own = per_step - sum(inside.values())
-    parts = ", ".join(f"{k} {v:.1f}" for k, v in sorted(inside.items()))
-    print(f"master at h = 1 ms: {per_step:.1f} us per step; inside FMI calls: {parts}; the master's own work {own:.1f} us")
-    for h in (1e-3, 1e-2):
-        wall = cli(h, stop)
-        print(f"whole 'omnimav simulate sim1 --step {h:g}' process: {wall:.2f} s wall, real-time factor {stop / wall:.1f}")
+        base = in_process(h, stop)
+        cells = []
+        for ssp, _ in SETS.values():
+            ours, theirs = master(ssp, h, stop), libcosim(ssp, h, stop)
+            cells.append(f" | {ours:16.2f}s {ours / base:5.2f} {stop / ours:5.1f} | {theirs:7.2f}s {theirs / base:5.2f}")
+        print(f"{h * 1e3:4.0f}ms {base:9.2f}s{''.join(cells)}")
+    for name, (ssp, suffix) in SETS.items():
+        plant, controller = (do_step_alone(f"{model}{suffix}", 1e-3) for model in ("OmniMavPlant", "OmniMavController"))
+        per_step, inside = master_breakdown(ssp, 1e-3, min(stop, 5.0))
+        own = per_step - sum(inside.values())
+        parts = ", ".join(f"{k} {v:.1f}" for k, v in sorted(inside.items()))
+        print(f"{name}: set + doStep alone, h = 1 ms: plant {plant:.1f} us, controller {controller:.1f} us; master "
+              f"{per_step:.1f} us per step: inside FMI calls {parts}; the master's own work {own:.1f} us")
+    for h, ssp in ((1e-3, None), (1e-2, None), (1e-3, SETS["PythonFMU"][0])):
+        wall = cli(h, stop, ssp)
+        which = f" --ssp {ssp.relative_to(ROOT)}" if ssp else ""
+        print(f"whole 'omnimav simulate sim1 --step {h:g}{which}' process: {wall:.2f} s wall, "
+              f"real-time factor {stop / wall:.1f}")
 
 
 if __name__ == "__main__":
