@@ -4,8 +4,8 @@ Run: ``.venv/bin/python benchmarks/bench_growth.py`` (after ``./build.sh``). Pri
 
 * q'' per call for Type 1 with N = 1 .. 6 links, compiled and pure Python, in one process
   (the one-off derivation time per N is printed by ``benchmarks/bench_startup.py``);
-* Sim 1 through our master at h = 5 ms for horizons of 5 .. 80 s: wall time and wall time per
-  simulated second (constant when the cost is linear in the horizon).
+* Sim 1 through our master at h = 5 ms for horizons of 5 .. 80 s, native and PythonFMU FMUs:
+  wall time and wall time per simulated second (constant when the cost is linear in the horizon).
 
 Monte Carlo growth (10 .. 1000 samples) is in ``benchmarks/bench_studies.py``.
 """
@@ -18,7 +18,9 @@ import numpy as np
 
 from omnimav_fmu import Vehicle, VehicleParams
 
-SSP = Path(__file__).resolve().parents[1] / "dist" / "ClosedLoop.ssp"
+DIST = Path(__file__).resolve().parents[1] / "dist"
+#: The two FMU sets' closed loops.
+SSPS = {"native": DIST / "ClosedLoopNative.ssp", "PythonFMU": DIST / "ClosedLoop.ssp"}
 
 
 def qdd_per_call(n_links: int) -> tuple[float, float]:
@@ -32,12 +34,12 @@ def qdd_per_call(n_links: int) -> tuple[float, float]:
     return compiled * 1e6, python * 1e6
 
 
-def horizon_wall(stop: float) -> float:
-    """Wall time of Sim 1 through the master at h = 5 ms over ``stop`` seconds."""
+def horizon_wall(ssp: Path, stop: float) -> float:
+    """Wall time of Sim 1 on ``ssp`` through the master at h = 5 ms over ``stop`` seconds."""
     from harness.master import run
     from harness.options import RunOptions
 
-    return run(SSP, RunOptions(stop_time=stop, step_size=5e-3, parameter_set="sim1")).wall_time
+    return run(ssp, RunOptions(stop_time=stop, step_size=5e-3, parameter_set="sim1")).wall_time
 
 
 def main() -> None:
@@ -46,11 +48,11 @@ def main() -> None:
     for n in range(1, 7):
         c, p = qdd_per_call(n)
         print(f"{n:3d} {c:9.2f} {p:8.2f} {p / c:6.1f}")
-    print("\nSim 1 through the master, h = 5 ms")
-    print(f"{'horizon':>8s} {'wall':>7s} {'wall per simulated s':>21s}")
+    print("\nSim 1 through the master, h = 5 ms: wall time, and per simulated second")
+    print(f"{'horizon':>8s}" + "".join(f" {name:>10s} {'per s':>8s}" for name in SSPS))
     for stop in (5.0, 10.0, 20.0, 40.0, 80.0):
-        wall = horizon_wall(stop)
-        print(f"{stop:7.0f}s {wall:6.2f}s {wall / stop * 1e3:17.1f} ms")
+        walls = [horizon_wall(ssp, stop) for ssp in SSPS.values()]
+        print(f"{stop:7.0f}s" + "".join(f" {wall:9.2f}s {wall / stop * 1e3:5.1f} ms" for wall in walls))
 
 
 if __name__ == "__main__":
