@@ -5,6 +5,11 @@ of an FMU in ``dist/``, so the reference says what the FMUs say. Build-specific 
 generation date) are left out, so that rebuilding the same sources gives the same text.
 ``omnimav docs`` writes it; ``omnimav docs --check`` (and ``tests/test_docs.py``) fails when the
 committed text and the FMUs disagree.
+
+A native twin (``<Name>Native.fmu`` next to ``<Name>.fmu``) whose variable and output-dependency
+tables come out identical to its PythonFMU twin's gets a compact section: its summary and
+capabilities, and one line pointing at the twin's tables. The comparison (:func:`same_interface`)
+runs every time the page is generated; a twin that differs gets its full tables.
 """
 from __future__ import annotations
 
@@ -21,11 +26,18 @@ DIST = ROOT / "dist"
 DOCS = ROOT / "docs"
 REFERENCE = DOCS / "fmu-reference.md"
 
-#: Order of the FMUs in the reference; FMUs not named here follow in alphabetical order.
-PREFERRED_ORDER: tuple[str, ...] = (
+#: Suffix of a native twin's name: ``OmniMavPlantNative`` is the twin of ``OmniMavPlant``.
+NATIVE_SUFFIX = "Native"
+
+#: The PythonFMU FMUs in reference order.
+PYTHONFMU_ORDER: tuple[str, ...] = (
     "OmniMavPlant", "OmniMavPlantServo", "OmniMavPlantType1",
     "OmniMavController", "OmniMavControllerServo", "OmniMavReference",
 )
+
+#: Order of the FMUs in the reference (the PythonFMU set, then its native twins in the same order);
+#: FMUs not named here follow in alphabetical order.
+PREFERRED_ORDER: tuple[str, ...] = PYTHONFMU_ORDER + tuple(f"{n}{NATIVE_SUFFIX}" for n in PYTHONFMU_ORDER)
 
 #: Co-simulation capability flags, in the order the reference lists them (FMI 2.0 section 4.3.1).
 CAPABILITIES: tuple[str, ...] = (
@@ -56,8 +68,19 @@ built FMUs disagree; regenerate with
 .venv/bin/omnimav docs
 ```
 
-All FMUs are FMI 2.0 co-simulation FMUs built with PythonFMU: they run inside the host's Python
-(numpy and scipy must be importable there, see [the guide](guide.md#what-a-host-needs)).
+All FMUs are FMI 2.0 co-simulation FMUs, in two sets with the same variables and the same model:
+
+- **PythonFMU FMUs** (`OmniMavPlant.fmu`...; generation tool PythonFMU): they run inside the
+  host's Python (numpy and scipy must be importable there, see
+  [the guide](guide.md#what-a-host-needs));
+- **native twins** (`OmniMavPlantNative.fmu`...; generation tool omnimav-fmu fmu_src.native_build): the
+  FMI layer and the model in C, a binary for the building platform and every C source under
+  `sources/`; no Python at run time (see [the guide](guide.md#native-fmus)).
+
+A twin whose variables and output dependencies equal its PythonFMU twin's (the generator compares
+every row of both tables each time it writes this page) lists only its summary and capabilities
+and links to the twin's tables; a twin that differs is listed in full.
+
 Names use FMI's array style `name[i]`; units are SI, angles in rad. *vr* is the value reference
 used by the FMI C API (`fmi2GetReal`...). An output's *depends on* lists the inputs that feed
 through directly (empty: none, so no algebraic loop through it).
@@ -76,11 +99,15 @@ class FmuReference:
         Markdown section of this FMU.
     variables
         Names of all its model variables, in modelDescription order.
+    same_as
+        The FMU whose variable and output tables this section points to instead of listing its own
+        (its PythonFMU twin, after :func:`same_interface` found both identical); None: listed in full.
     """
 
     name: str
     text: str
     variables: tuple[str, ...]
+    same_as: str | None = None
 
 
 def fmu_files(dist: Path = DIST) -> list[Path]:
@@ -96,6 +123,14 @@ def fmu_files(dist: Path = DIST) -> list[Path]:
         raise FileNotFoundError(f"no FMU in {dist} (run ./build.sh)")
     rank = {name: i for i, name in enumerate(PREFERRED_ORDER)}
     return sorted(files, key=lambda p: (rank.get(p.stem, len(rank)), p.stem))
+
+
+def python_twin(name: str) -> str | None:
+    """The PythonFMU twin a native FMU's name stands for (``OmniMavPlantNative`` -> ``OmniMavPlant``);
+    None for a name without the suffix."""
+    if name.endswith(NATIVE_SUFFIX) and len(name) > len(NATIVE_SUFFIX):
+        return name[: -len(NATIVE_SUFFIX)]
+    return None
 
 
 def _cell(value: object) -> str:
@@ -127,17 +162,40 @@ def _dependencies(unknown) -> str:
     return ", ".join(f"`{v.name}`" for v in unknown.dependencies) or "none"
 
 
-def fmu_reference(path: Path) -> FmuReference:
-    """The reference section of the FMU at ``path``.
-
-    Parameters
-    ----------
-    path
-        An FMI 2.0 FMU with co-simulation.
-    """
-    md = read_model_description(str(path), validate=False)
+def _identifier(md) -> str:
     cs = md.coSimulation
-    ident = cs.modelIdentifier if cs is not None else md.modelName
+    return cs.modelIdentifier if cs is not None else md.modelName
+
+
+def variable_rows(md) -> list[tuple[object, ...]]:
+    """Rows of the variables table of a model description (columns :data:`VARIABLE_COLUMNS`)."""
+    return [(f"`{v.name}`", v.causality, v.variability, v.type, _unit(v), v.start, v.initial,
+             v.valueReference, v.description) for v in md.modelVariables]
+
+
+def output_rows(md) -> list[tuple[str, str]]:
+    """Rows of the outputs table of a model description: each output and its direct dependencies."""
+    return [(f"`{u.variable.name}`", _dependencies(u)) for u in md.outputs]
+
+
+def same_interface(md, other) -> bool:
+    """Whether two model descriptions give the same variables table and the same outputs table
+    (every cell as this page writes it: name, causality, variability, type, unit, start, initial,
+    value reference, description; each output's direct dependencies)."""
+    return ([_row(r) for r in variable_rows(md)] == [_row(r) for r in variable_rows(other)]
+            and [_row(r) for r in output_rows(md)] == [_row(r) for r in output_rows(other)])
+
+
+def _same_as_line(twin: str) -> str:
+    return (f"Variables and output dependencies: identical to [{twin}](#{twin.lower()}) "
+            "(checked when this page is generated)")
+
+
+def _section(md, path: Path, same_as: str | None = None) -> FmuReference:
+    """The section of one FMU; with ``same_as``, without its variable and output tables (the caller
+    has checked that they equal those of the FMU ``same_as``)."""
+    cs = md.coSimulation
+    ident = _identifier(md)
     lines = [f"## {ident}", ""]
     if md.description:
         lines += [md.description, ""]
@@ -156,25 +214,61 @@ def fmu_reference(path: Path) -> FmuReference:
     for v in md.modelVariables:
         counts[v.causality] = counts.get(v.causality, 0) + 1
     summary.append(("variables", f"{len(md.modelVariables)} (" + ", ".join(f"{n} {c}" for c, n in counts.items()) + ")"))
+    sources = [f"`sources/{name}`" for build in md.buildConfigurations for files in build.sourceFileSets
+               for name in files.sourceFiles]
+    if sources:
+        summary.append(("C sources to compile", ", ".join(sources)))
     lines += _table(("", ""), summary) + [""]
     if cs is not None:
         lines += ["### Capabilities", ""]
         lines += _table(("capability", "value"), [(f"`{c}`", getattr(cs, c)) for c in CAPABILITIES]) + [""]
-    lines += ["### Variables", ""]
-    rows = [(f"`{v.name}`", v.causality, v.variability, v.type, _unit(v), v.start, v.initial,
-             v.valueReference, v.description) for v in md.modelVariables]
-    lines += _table(VARIABLE_COLUMNS, rows) + [""]
-    if md.outputs:
-        lines += ["### Outputs and their direct dependencies", ""]
-        lines += _table(("output", "depends on"), [(f"`{u.variable.name}`", _dependencies(u)) for u in md.outputs])
-        lines.append("")
-    return FmuReference(ident, "\n".join(lines), tuple(v.name for v in md.modelVariables))
+    if same_as is not None:
+        lines += [_same_as_line(same_as), ""]
+    else:
+        lines += ["### Variables", ""]
+        lines += _table(VARIABLE_COLUMNS, variable_rows(md)) + [""]
+        if md.outputs:
+            lines += ["### Outputs and their direct dependencies", ""]
+            lines += _table(("output", "depends on"), output_rows(md))
+            lines.append("")
+    return FmuReference(ident, "\n".join(lines), tuple(v.name for v in md.modelVariables), same_as)
+
+
+def fmu_reference(path: Path, twin: Path | None = None) -> FmuReference:
+    """The reference section of the FMU at ``path``.
+
+    Parameters
+    ----------
+    path
+        An FMI 2.0 FMU with co-simulation.
+    twin
+        An FMU whose section lists its tables in full (the PythonFMU twin of a native FMU): if
+        :func:`same_interface` finds both FMUs' tables identical, the section of ``path`` points to
+        it instead of repeating them; otherwise (or without ``twin``) it lists them in full.
+    """
+    md = read_model_description(str(path), validate=False)
+    if twin is not None:
+        other = read_model_description(str(twin), validate=False)
+        if same_interface(md, other):
+            return _section(md, path, same_as=_identifier(other))
+    return _section(md, path)
 
 
 def generate(dist: Path = DIST) -> str:
-    """The whole reference page for the FMUs in ``dist``."""
-    sections = [fmu_reference(p) for p in fmu_files(dist)]
-    toc = ["## Contents", ""] + [f"- [{s.name}](#{s.name.lower()}): {len(s.variables)} variables" for s in sections]
+    """The whole reference page for the FMUs in ``dist``.
+
+    A native twin ``<Name>Native.fmu`` whose tables equal those of ``<Name>.fmu`` (also in ``dist``)
+    gets the compact section of :func:`fmu_reference`.
+    """
+    files = fmu_files(dist)
+    by_stem = {p.stem: p for p in files}
+    sections = []
+    for path in files:
+        twin = python_twin(path.stem)
+        sections.append(fmu_reference(path, by_stem.get(twin) if twin else None))
+    toc = ["## Contents", ""] + [
+        f"- [{s.name}](#{s.name.lower()}): {len(s.variables)} variables"
+        + (f", as [{s.same_as}](#{s.same_as.lower()})" if s.same_as else "") for s in sections]
     return "\n".join([HEADER, *toc, "", *(s.text for s in sections)]).rstrip() + "\n"
 
 
@@ -199,10 +293,31 @@ def differences(path: Path = REFERENCE, dist: Path = DIST) -> list[str]:
 
 _SECTION = re.compile(r"^## (\S+)\s*$")
 _VARIABLE_ROW = re.compile(r"^\| `([^`]+)` \| (input|output|parameter|calculatedParameter|local|independent) \|")
+_SAME_AS = re.compile(r"^Variables and output dependencies: identical to \[([^\]]+)\]\(#([^)]+)\) "
+                      r"\(checked when this page is generated\)\s*$")
+
+
+def same_as_references(text: str) -> dict[str, str]:
+    """Sections of a reference page that point to another FMU's tables: FMU name -> that FMU's name."""
+    found: dict[str, str] = {}
+    current: str | None = None
+    for line in text.splitlines():
+        section = _SECTION.match(line)
+        if section and section.group(1) != "Contents":
+            current = section.group(1)
+            continue
+        same = _SAME_AS.match(line)
+        if same and current is not None:
+            found[current] = same.group(1)
+    return found
 
 
 def listed_variables(text: str) -> dict[str, set[str]]:
     """Variable names listed in each FMU's variable table of a reference page.
+
+    A section that says its variables are identical to another FMU's (the line :func:`generate`
+    writes only after :func:`same_interface` found them identical) lists the names of that FMU's
+    table; a pointer to itself, to a section that is itself a pointer, or to no section adds none.
 
     Parameters
     ----------
@@ -212,7 +327,7 @@ def listed_variables(text: str) -> dict[str, set[str]]:
     Returns
     -------
     dict
-        FMU name -> names found in rows of its variables table.
+        FMU name -> names found in rows of its variables table (or of the table it points to).
     """
     listed: dict[str, set[str]] = {}
     current: str | None = None
@@ -225,8 +340,14 @@ def listed_variables(text: str) -> dict[str, set[str]]:
         row = _VARIABLE_ROW.match(line)
         if row and current is not None:
             listed[current].add(row.group(1))
+    references = same_as_references(text)
+    own = {name: set(names) for name, names in listed.items()}
+    for name, target in references.items():
+        if target != name and target not in references:  # no chains: the target lists its own table
+            listed[name] = own[name] | own.get(target, set())
     return listed
 
 
-__all__ = ["CAPABILITIES", "DIST", "DOCS", "REFERENCE", "FmuReference", "differences", "fmu_files",
-           "fmu_reference", "generate", "listed_variables", "write"]
+__all__ = ["CAPABILITIES", "DIST", "DOCS", "NATIVE_SUFFIX", "PREFERRED_ORDER", "REFERENCE", "FmuReference",
+           "differences", "fmu_files", "fmu_reference", "generate", "listed_variables", "output_rows",
+           "python_twin", "same_as_references", "same_interface", "variable_rows", "write"]
