@@ -450,8 +450,11 @@ def test_native_build_is_reproducible(tmp_path: Path) -> None:
 
 
 # ====================================================================== 6. sources compile on their own
-def test_shipped_sources_compile_into_an_equivalent_binary(tmp_path: Path, ssp_dir: Path) -> None:
-    name = "OmniMavControllerNative"
+@pytest.mark.parametrize("name, component", [("OmniMavControllerNative", "controller"), ("OmniMavPlantNative", "plant")])
+def test_shipped_sources_compile_into_an_equivalent_binary(tmp_path: Path, ssp_dir: Path, name: str,
+                                                           component: str) -> None:
+    """Compiled with plain flags (no -fvisibility=hidden: the sources hide their internals, else
+    the plant's `advance` binds to glibc's regexp `advance` and doStep crashes)."""
     members = archive_members(fmu_path(name))
     (binary,) = [m for m in members if m.startswith("binaries/")]
     sources = tmp_path / "sources"
@@ -473,7 +476,7 @@ def test_shipped_sources_compile_into_an_equivalent_binary(tmp_path: Path, ssp_d
         for member, data in members.items():
             archive.writestr(member, library.read_bytes() if member == binary else data)
     system = read_ssp(ssp_dir / "ClosedLoopNative.ssp")
-    swapped = dataclasses.replace(system, components={**system.components, "controller": rebuilt})
+    swapped = dataclasses.replace(system, components={**system.components, component: rebuilt})
     shipped = closed_loop(system, "circle-attitude")
     ours = closed_loop(swapped, "circle-attitude")
     assert shipped.ok and ours.ok, (shipped.message, ours.message)
@@ -659,9 +662,6 @@ def test_diverging_thrust_is_an_error_and_keeps_the_last_finite_state(name: str)
         inst.free()
 
 
-@pytest.mark.xfail(strict=True, reason="defect: fmi2GetInteger/fmi2GetBoolean with more value references than "
-                                       "the FMU has variables return fmi2Error without a message (fmi2_slave.c: "
-                                       "'if (nvr > N_VARS) return fmi2Error;'); the PythonFMU twin returns them")
 def test_get_integer_with_many_references_returns_them(plant: Instance) -> None:
     vrs = [plant.vr("clamp_count")] * (len(plant.variables) + 1)
     assert status_of(lambda: plant.slave.getInteger(vrs)) == 0, plant.messages

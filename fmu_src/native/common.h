@@ -8,25 +8,40 @@
 
 #include <stddef.h>
 
+/* Every internal function is declared INTERNAL: only the fmi2 functions (FMI2_Export) leave the
+ * shared library, however its sources are compiled, so that no internal name (advance,
+ * model_step, ...) binds to a host's or libc's symbol of the same name (glibc has an `advance`).
+ * The ELF linker gives a symbol the most constraining visibility of its declarations, which
+ * hides the generated kernels (kernels.c) too. */
+#if defined(__GNUC__) && !defined(_WIN32)
+#define INTERNAL __attribute__((visibility("hidden")))
+#else
+#define INTERNAL
+#endif
+
+#ifndef M_PI
+#define M_PI 3.14159265358979323846
+#endif
+
 /* Scalar parameters in omnimav_fmu.config.SCALAR_PARAMETERS order. */
 #define N_SCALARS 10
 enum { P_M_B, P_M_P, P_I_B, P_I_P, P_A, P_B, P_C, P_A11, P_B_F, P_G };
-extern const char *const SCALAR_NAMES[N_SCALARS];
+INTERNAL extern const char *const SCALAR_NAMES[N_SCALARS];
 
 /* Python's repr() of a float (shortest round-trip digits, "1.0" not "1"), for messages. */
-void format_repr(double value, char *buffer, size_t size);
+INTERNAL void format_repr(double value, char *buffer, size_t size);
 
 /* Check the scalar parameters like VehicleParams: finite; b_f >= 0; the others > 0.
  * Returns 0, or -1 with the reason ("parameter m_b must be > 0, got -1.0") in message. */
-int vehicle_params_check(const double scalars[N_SCALARS], char *message, size_t size);
+INTERNAL int vehicle_params_check(const double scalars[N_SCALARS], char *message, size_t size);
 
 /* Kernel parameter vector p = (scalars, gamma_1..gamma_N, theta_l_1..theta_l_N) with the
  * defaults gamma_i = 2 pi (i - 1) / N and theta_l_i = 0 (VehicleParams.vector). */
-void vehicle_params_vector(const double scalars[N_SCALARS], int n_links, double *p);
+INTERNAL void vehicle_params_vector(const double scalars[N_SCALARS], int n_links, double *p);
 
 /* The compiled kernels (omnimav_fmu/csource.c.in): 0 ok, -1 mass matrix not factorable. */
-int accelerations(const double *q, const double *qd, const double *u, const double *d, const double *p, double *qdd);
-int advance(const double *x0, const double *u, const double *d, double h, int nsub, const double *p, double *x);
-int extended_coefficients(const double *x, const double *z, const double *p, double *out);
+INTERNAL int accelerations(const double *q, const double *qd, const double *u, const double *d, const double *p, double *qdd);
+INTERNAL int advance(const double *x0, const double *u, const double *d, double h, int nsub, const double *p, double *x);
+INTERNAL int extended_coefficients(const double *x, const double *z, const double *p, double *out);
 
 #endif

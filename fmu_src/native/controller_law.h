@@ -35,20 +35,20 @@ typedef struct {
  * (vehicle_params_check, then each pole < 0 with the slave's message, then a usable hover D with
  * _hover_column_norms' message, then finite poles with gains_from_poles' message) and fill law.
  * 0 (message ""), or -1 with the message. */
-int law_setup(ControlLaw *law, const double scalars[N_SCALARS], const double poles[4], char *message, size_t size);
+INTERNAL int law_setup(ControlLaw *law, const double scalars[N_SCALARS], const double poles[4], char *message, size_t size);
 
 /* FeedbackLinearizingController.consistent_state: x = (q, q') 10 numbers, ref = 3x5 row-major
  * (rows x, y, phi; column k = k-th derivative). 0, or -1 (kernel failure: non-finite state). */
-int law_consistent_state(const ControlLaw *law, const double x[10], const double ref[15], double z[4]);
+INTERNAL int law_consistent_state(const ControlLaw *law, const double x[10], const double ref[15], double z[4]);
 
 /* FeedbackLinearizingController.evaluate; previous = NULL or the side of the previous sample.
  * 0, or -1 with out->message set when the kernel fails (non-finite state), the text of the
  * FloatingPointError of omnimav_fmu.cbackend.CompiledKernels._check. */
-int law_evaluate(const ControlLaw *law, const double x[10], const double z[4], const double ref[15],
+INTERNAL int law_evaluate(const ControlLaw *law, const double x[10], const double z[4], const double ref[15],
                  const double *previous, LawOutput *out);
 
 /* FeedbackLinearizingController.advance (extension.advance_compensator): z after a step h with
  * (v_1, v_2) = w[0..1] held, exact for the double integrators. */
-void law_advance(const double z[4], const double w[3], double h, double z_next[4]);
+INTERNAL void law_advance(const double z[4], const double w[3], double h, double z_next[4]);
 
 #endif

@@ -39,11 +39,15 @@ void slave_log(Slave *s, fmi2Status status, const char *format, ...)
     va_start(args, format);
     vsnprintf(text + n, sizeof text - (size_t)n, format, args);
     va_end(args);
-    /* the message is a printf format for the host: a literal % is written %% */
+    /* the message is a printf format for the host: like the PythonFMU slaves, write no literal % */
     size_t j = 0;
-    for (size_t i = 0; text[i] && j + 2 < sizeof escaped; ++i) {
-        if (text[i] == '%') escaped[j++] = '%';
-        escaped[j++] = text[i];
+    for (size_t i = 0; text[i] && j + 9 < sizeof escaped; ++i) {
+        if (text[i] == '%') {
+            memcpy(escaped + j, " percent", 8);
+            j += 8;
+        } else {
+            escaped[j++] = text[i];
+        }
     }
     escaped[j] = '\0';
     const char *category = status == fmi2OK ? "logAll" : status == fmi2Warning ? "logStatusWarning" : "logStatusError";
@@ -100,13 +104,15 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         return NULL;
     }
     Slave *s = calloc(1, sizeof *s);
-    char *name = s ? strdup(probe.instance_name) : NULL;
+    size_t length = strlen(probe.instance_name) + 1;
+    char *name = s ? malloc(length) : NULL;
     void *model = s ? calloc(1, model_data_size() ? model_data_size() : 1) : NULL;
     if (s == NULL || name == NULL || model == NULL) {
         free(s); free(name); free(model);
         slave_error(&probe, "out of memory");
         return NULL;
     }
+    memcpy(name, probe.instance_name, length);
     s->instance_name = name;
     s->model = model;
     s->callbacks = functions;
@@ -151,12 +157,8 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c)
     Slave *s = begin(c);
     if (s == NULL) return fmi2Error;
     s->core.dirty = 1;
-    if (model_initialize(s) != 0) {
-        s->core.failed = 1;
-        return finish(s, fmi2Error);
-    }
+    if (model_initialize(s) != 0) return finish(s, fmi2Error);
     s->core.initialized = 1;
-    s->core.failed = 0;
     return finish(s, fmi2OK);
 }
 
@@ -171,7 +173,7 @@ fmi2Status fmi2Reset(fmi2Component c)
 }
 
 /* ------------------------------------------------------------------------ values */
-static const char *const TYPE_NAMES[] = {"Real", "Integer", "Boolean"};
+static const char *const TYPE_NAMES[] = {"a Real", "an Integer", "a Boolean"};
 
 /* Check a value reference for access as ``type``; log and return -1 if it is not one. */
 static int check_reference(Slave *s, fmi2ValueReference vr, int type)
@@ -181,47 +183,49 @@ static int check_reference(Slave *s, fmi2ValueReference vr, int type)
         return -1;
     }
     if (VAR_TYPE[vr] != type) {
-        slave_error(s, "%s (value reference %u) is a %s, not a %s", VAR_NAME[vr], vr, TYPE_NAMES[VAR_TYPE[vr]], TYPE_NAMES[type]);
+        slave_error(s, "%s (value reference %u) is %s, not %s", VAR_NAME[vr], vr, TYPE_NAMES[VAR_TYPE[vr]], TYPE_NAMES[type]);
         return -1;
     }
     return 0;
 }
 
-static fmi2Status get_values(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, int type, double *out)
+/* Check the references for access as ``type`` and make the outputs among them current. */
+static fmi2Status prepare_get(Slave *s, const fmi2ValueReference vr[], size_t nvr, int type)
 {
-    Slave *s = begin(c);
-    if (s == NULL) return fmi2Error;
     int outputs = 0;
     for (size_t i = 0; i < nvr; ++i) {
-        if (check_reference(s, vr[i], type)) return finish(s, fmi2Error);
+        if (check_reference(s, vr[i], type)) return fmi2Error;
         outputs |= VAR_CAUSALITY[vr[i]] == CAUSALITY_OUTPUT;
     }
-    if (outputs && model_outputs(s, vr, nvr) != 0) return finish(s, fmi2Error);
-    for (size_t i = 0; i < nvr; ++i) out[i] = s->core.values[vr[i]];
-    return finish(s, fmi2OK);
+    if (outputs && model_outputs(s, vr, nvr) != 0) return fmi2Error;
+    return fmi2OK;
 }
 
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[])
 {
-    return get_values(c, vr, nvr, TYPE_REAL, value);
+    Slave *s = begin(c);
+    if (s == NULL) return fmi2Error;
+    fmi2Status status = prepare_get(s, vr, nvr, TYPE_REAL);
+    for (size_t i = 0; i < nvr && status == fmi2OK; ++i) value[i] = s->core.values[vr[i]];
+    return finish(s, status);
 }
 
 fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[])
 {
-    double buffer[N_VARS];
-    if (nvr > N_VARS) return fmi2Error;
-    fmi2Status status = get_values(c, vr, nvr, TYPE_INTEGER, buffer);
-    for (size_t i = 0; i < nvr && status <= fmi2Warning; ++i) value[i] = (fmi2Integer)buffer[i];
-    return status;
+    Slave *s = begin(c);
+    if (s == NULL) return fmi2Error;
+    fmi2Status status = prepare_get(s, vr, nvr, TYPE_INTEGER);
+    for (size_t i = 0; i < nvr && status == fmi2OK; ++i) value[i] = (fmi2Integer)s->core.values[vr[i]];
+    return finish(s, status);
 }
 
 fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[])
 {
-    double buffer[N_VARS];
-    if (nvr > N_VARS) return fmi2Error;
-    fmi2Status status = get_values(c, vr, nvr, TYPE_BOOLEAN, buffer);
-    for (size_t i = 0; i < nvr && status <= fmi2Warning; ++i) value[i] = buffer[i] != 0.0;
-    return status;
+    Slave *s = begin(c);
+    if (s == NULL) return fmi2Error;
+    fmi2Status status = prepare_get(s, vr, nvr, TYPE_BOOLEAN);
+    for (size_t i = 0; i < nvr && status == fmi2OK; ++i) value[i] = s->core.values[vr[i]] != 0.0;
+    return finish(s, status);
 }
 
 static fmi2Status no_strings(fmi2Component c, size_t nvr)

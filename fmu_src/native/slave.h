@@ -25,6 +25,7 @@
 
 #include <stddef.h>
 
+#include "common.h"
 #include "fmi2Functions.h"
 
 enum { TYPE_REAL, TYPE_INTEGER, TYPE_BOOLEAN };
@@ -34,8 +35,7 @@ enum { CAUSALITY_PARAMETER, CAUSALITY_INPUT, CAUSALITY_OUTPUT };
 
 typedef struct {
     double time;            /* current communication point */
-    int initialized;        /* exitInitializationMode succeeded */
-    int failed;             /* initialisation or a step failed: doStep refuses */
+    int initialized;        /* exitInitializationMode succeeded: doStep allowed, parameters fixed */
     int dirty;              /* an input, a parameter or the state changed (set here, cleared by the model) */
     double values[N_VARS];  /* every variable by value reference */
 } SlaveCore;
@@ -50,15 +50,20 @@ typedef struct {
 } Slave;
 
 /* ---------------------------------------------------------------- implemented by each model */
-size_t model_data_size(void);
-int model_initialize(Slave *s);
-int model_outputs(Slave *s, const fmi2ValueReference vr[], size_t nvr);
-int model_step(Slave *s, double t, double h);
+INTERNAL size_t model_data_size(void);
+INTERNAL int model_initialize(Slave *s);
+INTERNAL int model_outputs(Slave *s, const fmi2ValueReference vr[], size_t nvr);
+INTERNAL int model_step(Slave *s, double t, double h);
 
 /* ---------------------------------------------------------------- provided by fmi2_slave.c */
 /* Log a message (printf format) with a status; Warning and Error are always logged, OK only
  * with logging on. A logged Error makes the current FMI call return fmi2Error. */
-void slave_log(Slave *s, fmi2Status status, const char *format, ...) __attribute__((format(printf, 3, 4)));
+#ifdef __GNUC__
+#define PRINTF_LIKE __attribute__((format(printf, 3, 4)))
+#else
+#define PRINTF_LIKE
+#endif
+INTERNAL void slave_log(Slave *s, fmi2Status status, const char *format, ...) PRINTF_LIKE;
 #define slave_error(s, ...) slave_log((s), fmi2Error, __VA_ARGS__)
 #define slave_warning(s, ...) slave_log((s), fmi2Warning, __VA_ARGS__)
 
