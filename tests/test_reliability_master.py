@@ -171,9 +171,10 @@ def test_missing_fmu_or_ssp_is_a_clear_error(tmp_path):
 
 
 def test_python_traceback_inside_do_step_reaches_the_cli_user(tmp_path):
-    """A finite but absurd disturbance overflows the plant's integrator: the library raises."""
+    """A finite but absurd disturbance overflows the plant's integrator: the library raises
+    (in the PythonFMU plant; the native one says the same without a Python traceback)."""
     done = omnimav("simulate", "sim1", "--step", "0.01", "--stop", "0.1", "--set", "plant.d_y=1e300",
-                   "--no-plots", "--out", str(tmp_path))
+                   "--no-plots", "--out", str(tmp_path), "--ssp", str(SSP))
     assert done.returncode == 1
     failed = done.stderr[done.stderr.index("omnimav simulate: run failed"):]
     assert "FMU 'plant' returned Error from fmi2DoStep at t = 0.01 s" in failed
