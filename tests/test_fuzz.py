@@ -7,6 +7,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -159,9 +160,10 @@ def _drive_fmu(name: str, parameters: dict, sequence: list) -> None:
 
 
 @FMU
+@pytest.mark.parametrize("name", ("OmniMavPlant", "OmniMavPlantNative"))
 @given(parameters=plant_parameters, sequence=steps)
-def test_plant_fmu_never_crashes_nor_returns_nan(parameters, sequence):
-    _drive_fmu("OmniMavPlant", parameters, sequence)
+def test_plant_fmu_never_crashes_nor_returns_nan(name, parameters, sequence):
+    _drive_fmu(name, parameters, sequence)
 
 
 controller_inputs = st.dictionaries(
@@ -171,9 +173,10 @@ controller_inputs = st.dictionaries(
 
 
 @FMU
+@pytest.mark.parametrize("name", ("OmniMavController", "OmniMavControllerNative"))
 @given(parameters=st.dictionaries(st.sampled_from(("m_b", "I_p", "a", "pole[1]", "pole[4]")),
                                   st.one_of(st.floats(-10.0, 100.0), st.just(math.nan)), max_size=3),
        sequence=st.lists(st.tuples(controller_inputs, st.one_of(st.floats(1e-4, 0.2), st.just(0.0))),
                          min_size=1, max_size=6))
-def test_controller_fmu_never_crashes_nor_returns_nan(parameters, sequence):
-    _drive_fmu("OmniMavController", parameters, sequence)
+def test_controller_fmu_never_crashes_nor_returns_nan(name, parameters, sequence):
+    _drive_fmu(name, parameters, sequence)
