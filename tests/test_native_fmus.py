@@ -681,3 +681,36 @@ def test_singular_flag_stops_the_native_loop_like_the_pythonfmu_loop(ssp_dir: Pa
     assert native["controller.singular"][-1] == 1 and not native["controller.singular"][:-1].any()
     differences = column_differences(native, python)
     assert max(differences.values()) < 1e-9, differences
+
+
+# ====================================================================== 9. a clean exit
+def test_a_process_using_every_native_fmu_exits_cleanly() -> None:
+    """Every native FMU instantiated twice, stepped, its state saved, restored and freed, and the
+    native closed loop run three times through the master: the process then exits with status 0
+    under glibc's strict heap checks (MALLOC_CHECK_=3). The test session itself skips its
+    teardown because of the PythonFMU FMUs (tests/conftest.py); the native FMUs must not need that."""
+    script = textwrap.dedent(f"""
+        import sys
+        sys.path.insert(0, {str(ROOT / "tests")!r})
+        from fmu_support import NATIVE_NAMES, Instance
+        from harness.master import run
+        from harness.options import RunOptions
+        for name in NATIVE_NAMES:
+            instances = [Instance(name, f"{{name}}-{{k}}") for k in range(2)]
+            for inst in instances:
+                inst.initialize()
+                inst.step(0.01)
+                state = inst.slave.getFMUstate()
+                inst.step(0.01)
+                inst.slave.setFMUstate(state)
+                inst.slave.freeFMUstate(state)
+                inst.free()
+        for scenario in ("sim1", "circle", "sim2"):
+            result = run({str(ROOT / "dist" / "ClosedLoopNative.ssp")!r},
+                         RunOptions(stop_time=2.0, step_size=0.01, parameter_set=scenario))
+            assert result.ok, result.message
+        print("done")
+    """)
+    done = subprocess.run([sys.executable, "-c", script], cwd=ROOT, capture_output=True, text=True, timeout=120,
+                          env={**os.environ, "MALLOC_CHECK_": "3", "PYTHONPATH": str(ROOT)})
+    assert done.returncode == 0 and done.stdout.strip().endswith("done"), done.stderr[-3000:]
