@@ -329,22 +329,41 @@ def build_fmu(spec: FmuSpec, destination: Path, shim: Path | None) -> Path:
     return target
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """Command line: ``python -m fmu_src.build DEST [--only NAME ...]``."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def parse_command(argv: Sequence[str] | None, description: str, specs: Sequence, example: str) -> tuple[Path, list]:
+    """Parse ``DEST [--only NAME ...]`` of a build command.
+
+    Parameters
+    ----------
+    argv, description
+        Arguments and the command's description.
+    specs
+        What it can build (anything with a ``model`` name).
+    example
+        A name for the ``--only`` help.
+
+    Returns
+    -------
+    The destination directory (created) and the selected specs.
+    """
+    parser = argparse.ArgumentParser(description=description)
     parser.add_argument("destination", type=Path, help="directory to write the .fmu files into (e.g. dist)")
-    parser.add_argument("--only", nargs="*", metavar="NAME", help="build only these FMUs (e.g. OmniMavPlant)")
+    parser.add_argument("--only", nargs="*", metavar="NAME", help=f"build only these FMUs (e.g. {example})")
     args = parser.parse_args(argv)
-    specs = [s for s in FMUS if not args.only or s.model in args.only]
-    unknown = set(args.only or ()) - {s.model for s in FMUS}
+    unknown = set(args.only or ()) - {s.model for s in specs}
     if unknown:
         parser.error(f"unknown FMU(s): {', '.join(sorted(unknown))}")
     args.destination.mkdir(parents=True, exist_ok=True)
+    return args.destination, [s for s in specs if not args.only or s.model in args.only]
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Command line: ``python -m fmu_src.build DEST [--only NAME ...]``."""
+    destination, specs = parse_command(argv, __doc__.splitlines()[0], FMUS, "OmniMavPlant")
     with tempfile.TemporaryDirectory(prefix="omnimav_shim_") as tmp:
         shim = compile_shim(Path(tmp)) if sys.platform.startswith("linux") else None
         for spec in specs:
             start = time.perf_counter()
-            path = build_fmu(spec, args.destination, shim)
+            path = build_fmu(spec, destination, shim)
             print(f"built {path} ({time.perf_counter() - start:.1f} s)")
     return 0
 

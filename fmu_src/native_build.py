@@ -13,7 +13,6 @@ times, the compiler runs in the staging directory on relative paths.
 """
 from __future__ import annotations
 
-import argparse
 import hashlib
 import os
 import platform
@@ -256,18 +255,10 @@ def build_native_fmu(spec: NativeSpec, destination: Path) -> Path:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Command line: ``python -m fmu_src.native_build DEST [--only NAME ...]``."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("destination", type=Path, help="directory to write the .fmu files into (e.g. dist)")
-    parser.add_argument("--only", nargs="*", metavar="NAME", help="build only these FMUs (e.g. OmniMavPlantNative)")
-    args = parser.parse_args(argv)
-    specs = [s for s in NATIVE_FMUS if not args.only or s.model in args.only]
-    unknown = set(args.only or ()) - {s.model for s in NATIVE_FMUS}
-    if unknown:
-        parser.error(f"unknown FMU(s): {', '.join(sorted(unknown))}")
-    args.destination.mkdir(parents=True, exist_ok=True)
+    destination, specs = python_build.parse_command(argv, __doc__.splitlines()[0], NATIVE_FMUS, "OmniMavPlantNative")
     for spec in specs:
         start = time.perf_counter()
-        path = build_native_fmu(spec, args.destination)
+        path = build_native_fmu(spec, destination)
         print(f"built {path} ({time.perf_counter() - start:.1f} s)")
     return 0
 
