@@ -19,6 +19,13 @@
 #define INTERNAL
 #endif
 
+/* printf-style argument checks where the compiler has them. */
+#ifdef __GNUC__
+#define PRINTF_LIKE(format_index, first_index) __attribute__((format(printf, format_index, first_index)))
+#else
+#define PRINTF_LIKE(format_index, first_index)
+#endif
+
 #ifndef M_PI
 #define M_PI 3.14159265358979323846
 #endif

@@ -21,7 +21,7 @@ static const char KERNEL_FAILURE[] = "extended_coefficients: the mass matrix cou
 /* ------------------------------------------------------------------------------- messages */
 
 /* Append printf-formatted text to the string in buffer (truncated at size). */
-static void append(char *buffer, size_t size, const char *format, ...) __attribute__((format(printf, 3, 4)));
+static void append(char *buffer, size_t size, const char *format, ...) PRINTF_LIKE(3, 4);
 static void append(char *buffer, size_t size, const char *format, ...)
 {
     size_t used = strlen(buffer);

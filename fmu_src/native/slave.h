@@ -58,12 +58,7 @@ INTERNAL int model_step(Slave *s, double t, double h);
 /* ---------------------------------------------------------------- provided by fmi2_slave.c */
 /* Log a message (printf format) with a status; Warning and Error are always logged, OK only
  * with logging on. A logged Error makes the current FMI call return fmi2Error. */
-#ifdef __GNUC__
-#define PRINTF_LIKE __attribute__((format(printf, 3, 4)))
-#else
-#define PRINTF_LIKE
-#endif
-INTERNAL void slave_log(Slave *s, fmi2Status status, const char *format, ...) PRINTF_LIKE;
+INTERNAL void slave_log(Slave *s, fmi2Status status, const char *format, ...) PRINTF_LIKE(3, 4);
 #define slave_error(s, ...) slave_log((s), fmi2Error, __VA_ARGS__)
 #define slave_warning(s, ...) slave_log((s), fmi2Warning, __VA_ARGS__)
 
