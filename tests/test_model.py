@@ -163,6 +163,25 @@ def test_compiled_and_python_paths_agree(any_vehicle):
             np.testing.assert_allclose(fast, slow, atol=1e-11 * np.abs(slow).max())
 
 
+
+def test_compiled_and_python_rk4_agree(any_vehicle):
+    """One communication step of the plant (several RK4 sub-steps, disturbance included): the C
+    advance (what the FMUs and loops run) equals integrate.python_advance (the fallback's RK4,
+    here on the same compiled q'': the two agree to the last bits, 0 measured; one sub-step more
+    or less would differ by ~1e-13)."""
+    from omnimav_fmu.integrate import advance, python_advance, substeps
+
+    if any_vehicle.compiled is None:
+        pytest.skip("no compiled backend here (no C compiler, or OMNIMAV_BACKEND=python)")
+    rng = np.random.default_rng(9)
+    for h, max_step in ((1e-3, 1e-3), (0.01, 1e-3), (0.013, 4e-3)):
+        q, qd, u = random_state(any_vehicle, rng)
+        x, d = np.concatenate((q, qd)), rng.normal(0.0, 0.5, 3)
+        slow = python_advance(any_vehicle, x, u, d, h, substeps(h, max_step))
+        np.testing.assert_allclose(advance(any_vehicle, x, u, d, h, max_step), slow, rtol=0,
+                                   atol=1e-15 * np.abs(slow).max())
+        assert not np.allclose(slow, x)  # the step moved the state
+
 # ------------------------------------------------------------------ equilibria
 @pytest.mark.parametrize("name", ["type2_n2_opt2", "type2_n2_opt1", "type1_n3", "type2_n3_opt2"])
 def test_equilibrium_residual(name):
