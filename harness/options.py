@@ -1,6 +1,7 @@
 """Options of one co-simulation run (one dataclass instead of twenty keyword arguments)."""
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -85,10 +86,11 @@ class RunOptions:
                     f"of step_size ({self.step_size})"
                 )
 
-    @property
+    @functools.cached_property
     def n_steps(self) -> int:
         """Number of communication steps; the last one ends exactly at stop_time (it is shorter
-        than h when (stop - start) / h is not a whole number)."""
+        than h when (stop - start) / h is not a whole number). Cached: :meth:`time` asks for it
+        at every step."""
         n = (self.stop_time - self.start_time) / self.step_size
         return max(1, math.ceil(n - 1e-9))
 
