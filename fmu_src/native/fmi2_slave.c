@@ -32,7 +32,7 @@ void slave_log(Slave *s, fmi2Status status, const char *format, ...)
 {
     if (status > s->call_status) s->call_status = status;
     if (status == fmi2OK && !s->logging_on) return;
-    if (s->callbacks == NULL || s->callbacks->logger == NULL) return;
+    if (s->callbacks.logger == NULL) return;
     char text[MESSAGE_SIZE], escaped[2 * MESSAGE_SIZE];
     int n = snprintf(text, sizeof text, "%s '%s': ", MODEL_NAME, s->instance_name);
     va_list args;
@@ -51,7 +51,7 @@ void slave_log(Slave *s, fmi2Status status, const char *format, ...)
     }
     escaped[j] = '\0';
     const char *category = status == fmi2OK ? "logAll" : status == fmi2Warning ? "logStatusWarning" : "logStatusError";
-    s->callbacks->logger(s->callbacks->componentEnvironment, s->instance_name, status, category, escaped);
+    s->callbacks.logger(s->callbacks.componentEnvironment, s->instance_name, status, category, escaped);
 }
 
 /* Start an FMI call: reset the worst logged status. */
@@ -94,7 +94,8 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
                               fmi2Boolean visible, fmi2Boolean loggingOn)
 {
     (void)fmuResourceLocation; (void)visible;
-    Slave probe = {.callbacks = functions, .instance_name = (char *)(instanceName ? instanceName : "?")};
+    Slave probe = {.instance_name = (char *)(instanceName ? instanceName : "?")};
+    if (functions != NULL) probe.callbacks = *functions;
     if (fmuType != fmi2CoSimulation) {
         slave_error(&probe, "this FMU is for co-simulation only (fmuType = %d)", (int)fmuType);
         return NULL;
@@ -115,7 +116,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     memcpy(name, probe.instance_name, length);
     s->instance_name = name;
     s->model = model;
-    s->callbacks = functions;
+    s->callbacks = probe.callbacks;
     s->logging_on = loggingOn;
     restart(s);
     return s;

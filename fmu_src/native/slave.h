@@ -43,7 +43,7 @@ typedef struct {
 typedef struct {
     SlaveCore core;         /* FMU state, with the model data */
     void *model;            /* model_data_size() bytes, zeroed at instantiation and reset */
-    const fmi2CallbackFunctions *callbacks;
+    fmi2CallbackFunctions callbacks; /* a copy: the host may free its struct after fmi2Instantiate */
     char *instance_name;
     int logging_on;
     fmi2Status call_status; /* worst status logged during the current FMI call */
