@@ -23,6 +23,13 @@ from .library import (
 from .plant import plant_variables, start_parameter, state_names
 from .runtime import ALL_PARAMETERS, TableSlave, Var
 
+#: Where D is singular, for the ``singular`` output's description. Option 1's D (the servo's
+#: reaction torque treated like u_Nd's, see omnimav_fmu.controller) is regular where cos(theta_1)
+#: or u_Ns vanishes alone (1/cond 0.006 and 0.004 measured at hover) and singular e.g. with both
+#: links horizontal.
+_SINGULAR_SET = {2: "cos(theta_1) -> 0 or u_Ns -> 0",
+                 1: "for the servo option not where cos(theta_1) or u_Ns vanishes alone; e.g. both links horizontal"}
+
 _AXES = (("x", "m", "Horizontal position"), ("y", "m", "Vertical position"), ("phi", "rad", "Body angle"))
 _ORDER = ("", "first", "second", "third", "fourth")
 
@@ -81,9 +88,9 @@ def controller_variables(option: int) -> tuple[Var, ...]:
     table += [
         Var("condition", "output", "Reciprocal condition number of the decoupling matrix D, columns scaled by "
             "their norms at the nominal hover (0.18 at hover, 0 singular; below 1e-3: singular)", depends_on=states, initial_from=ALL_PARAMETERS),
-        Var("singular", "output", "True when D is (numerically) singular, cos(theta_1) -> 0 or u_Ns -> 0, or the "
-            "state crossed that set since the last step; the controller then logs a warning (and, when D is "
-            "singular, applies a bounded least-squares law)", False, type="Boolean",
+        Var("singular", "output", f"True when D is (numerically) singular ({_SINGULAR_SET[option]}), or the "
+            "state crossed that set since the last step (det D changed sign); the controller then logs a warning "
+            "(and, when D is singular, applies a bounded least-squares law)", False, type="Boolean",
             depends_on=states, initial_from=ALL_PARAMETERS),
     ]
     return tuple(table)
