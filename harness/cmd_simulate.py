@@ -36,7 +36,7 @@ DEFAULT_SSP = Path(__file__).resolve().parents[1] / "dist" / "ClosedLoopNative.s
 #: The run stops (exit status 1) when this output is true: the controller's singular flag.
 STOP_WHEN = "controller.singular"
 
-#: Runs with at least this many steps show a progress bar.
+#: Runs with at least this many steps show a progress bar (on a terminal).
 PROGRESS_MIN_STEPS = 5000
 
 
@@ -59,7 +59,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--output-interval", type=float, default=None, help="recording interval [s] (default: every step)")
     p.add_argument("--no-plots", action="store_true", help="write the CSV only")
     p.add_argument("--connections", action="store_true", help="print the connection table and exchange order first")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--quiet", action="store_true", help="no progress bar (there is none unless stderr is a terminal)")
     p.add_argument("--through-singular", action="store_true",
                    help="do not stop when the controller flags a singular configuration (default: stop there, "
                         "write the rows so far and exit with status 1)")
@@ -104,7 +104,9 @@ def _run(args: argparse.Namespace, plotter: BackgroundPlotter | None) -> int:
         stop_when = (STOP_WHEN,) if not args.through_singular and STOP_WHEN.split(".")[0] in system.components else ()
         options = RunOptions(stop_time=stop, step_size=step, method=args.method, parameter_set=parameter_set,
                              parameters=overrides, output_interval=args.output_interval, stop_when=stop_when)
-        options = replace(options, progress=not args.quiet and options.n_steps >= PROGRESS_MIN_STEPS)
+        # a bar only on a terminal: in a log its last state would run into the summary
+        progress = not args.quiet and sys.stderr.isatty() and options.n_steps >= PROGRESS_MIN_STEPS
+        options = replace(options, progress=progress)
         prepared = PreparedSystem(system, options)
     except (ValueError, KeyError, ConnectionError, ParameterError, AlgebraicLoopError) as exc:
         return _error(exc.args[0] if exc.args else str(exc))
