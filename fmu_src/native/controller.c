@@ -59,14 +59,22 @@ int model_initialize(Slave *s)
     return 0;
 }
 
-/* Evaluate the law into m->out unless it is current; -1 after logging. */
-static int evaluation(Slave *s, const ControlLaw *law, const double z[4], const char *context)
+/* Evaluate the law into m->out unless it is current; -1 after logging. ``step`` = (t, h) of the
+ * doStep asking, named in the message, or NULL when outputs are read. */
+static int evaluation(Slave *s, const ControlLaw *law, const double z[4], const double *step)
 {
     ControllerData *m = s->model;
     if (!s->core.dirty) return 0;
     if (law_evaluate(law, s->core.values + VR_x, z, s->core.values + VR_x_ref, m->has_previous ? m->previous : NULL,
                      &m->out)) {
-        slave_error(s, "%s: %s", context, m->out.message);
+        char t[32], h[32];
+        if (step == NULL) {
+            slave_error(s, "cannot compute the outputs: %s", m->out.message);
+        } else {
+            format_repr(step[0], t, sizeof t);
+            format_repr(step[1], h, sizeof h);
+            slave_error(s, "doStep(%s, %s) failed: %s", t, h, m->out.message);
+        }
         return -1;
     }
     if (m->out.singular && !m->was_singular) {
@@ -101,7 +109,7 @@ int model_outputs(Slave *s, const fmi2ValueReference vr[], size_t nvr)
     for (size_t i = 0; i < nvr; ++i) algebraic |= vr[i] == VR_THIRD || vr[i] == VR_condition || vr[i] == VR_singular;
     if (!algebraic) return 0;
     if (!m->built) s->core.dirty = 1; /* never cache a provisional law's evaluation */
-    if (evaluation(s, law, z, "cannot compute the outputs")) return -1;
+    if (evaluation(s, law, z, NULL)) return -1;
     if (!m->built) s->core.dirty = 1;
     v[VR_THIRD] = m->out.u[2];
     v[VR_condition] = m->out.condition;
@@ -112,19 +120,14 @@ int model_outputs(Slave *s, const fmi2ValueReference vr[], size_t nvr)
 int model_step(Slave *s, double t, double h)
 {
     ControllerData *m = s->model;
-    char ts[32], hs[32], context[96];
-    if (s->core.dirty) { /* the evaluation's messages name the step */
-        format_repr(t, ts, sizeof ts);
-        format_repr(h, hs, sizeof hs);
-        snprintf(context, sizeof context, "doStep(%s, %s) failed", ts, hs);
-        if (evaluation(s, &m->law, m->z, context)) return -1;
-    }
+    const double step[2] = {t, h};
+    if (evaluation(s, &m->law, m->z, step)) return -1;
     m->was_singular = m->out.singular;
     memcpy(m->previous, m->out.side, sizeof m->previous);
     m->has_previous = 1;
     const double *w = m->out.w;
     if (!(isfinite(w[0]) && isfinite(w[1]) && isfinite(w[2]))) {
-        char a[32], b[32], c[32];
+        char ts[32], a[32], b[32], c[32];
         format_repr(t, ts, sizeof ts);
         format_repr(w[0], a, sizeof a);
         format_repr(w[1], b, sizeof b);
