@@ -109,16 +109,19 @@ def master_breakdown(ssp: Path, h: float, stop: float) -> tuple[float, dict[str,
     return total / steps * 1e6, {k: v / steps * 1e6 for k, v in inside.items()}
 
 
-def do_step_alone(fmu: str, h: float, calls: int = 5000, clock=time.perf_counter) -> float:
+def do_step_alone(fmu: str, h: float, calls: int = 5000, clock=time.perf_counter,
+                  parameters: dict[str, float] | None = None) -> float:
     """Microseconds per (set one input, doStep) of one FMU alone, at its start values (hover),
     through the master's bare ctypes calls; setting an input makes the controller evaluate its law
-    (an FMU without inputs only steps). ``clock``: e.g. ``time.process_time`` for CPU time."""
+    (an FMU without inputs only steps). ``clock``: e.g. ``time.process_time`` for CPU time;
+    ``parameters``: values set before initialisation (e.g. the plant's ``max_step``)."""
     from harness.cosim.fmu_info import FmuInfo
     from harness.cosim.instance import FmuInstance
 
     inst = FmuInstance("alone", FmuInfo.read(ROOT / "dist" / f"{fmu}.fmu"), logging_on=False)
     try:
         inst.setup(0.0, None)
+        inst.set_values(parameters or {})
         inst.enter_initialization()
         inst.exit_initialization()
         inputs = [v.name for v in inst.info.model_description.modelVariables if v.causality == "input"]

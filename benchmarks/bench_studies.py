@@ -72,7 +72,10 @@ def throughput(workers: int, batch: int, config: core.StudyConfig, seed: int = 1
 def fmu_floor(config: core.StudyConfig) -> tuple[dict[str, float], float]:
     """CPU microseconds per communication step of each FMU of the probe's SSP alone (set an input,
     doStep at the study's step), and the probe's FMU time [s] they add up to."""
-    per_step = {name: do_step_alone(Path(fmu).stem, config.step, 2000, clock=time.process_time)
+    values = config.parameters()
+    per_step = {name: do_step_alone(Path(fmu).stem, config.step, 2000, clock=time.process_time,
+                                    parameters={k.split(".", 1)[1]: v for k, v in values.items()
+                                                if k.split(".", 1)[0] == name})
                 for name, fmu in load_system(config.ssp).components.items()}
     return per_step, sum(per_step.values()) * 1e-6 * round(config.stop_time / config.step)
 

@@ -225,9 +225,56 @@ def test_study_sets_reach_every_probe():
 @pytest.mark.parametrize("assignment, message", [
     ("plant.m_b=5.5", "the studies perturb the plant's m_b themselves"),
     ("controller.integral_action=yes", "expected a number or true/false"),
+    ("plant.max_step=0.001", "the study's sub-step is --max-step"),
 ])
 def test_study_refuses_bad_sets(assignment, message, capsys, tmp_path):
     from harness.commands.cli import main
 
     assert main(["robustness", "ranges", "--set", assignment, "--out", str(tmp_path)]) == 2
     assert message in capsys.readouterr().err
+
+
+# ----------------------------------------------------------------------------- the plant's sub-step
+def test_max_step_reaches_the_plant_and_changes_no_verdict():
+    """The study's default sub-step (10 ms, one RK4 step per communication step) against the plant
+    FMU's own 1 ms: the runs differ (the value reaches the plant), every metric by far less than
+    the tables' 4 digits, and no verdict (benchmarks/study_max_step.py measures 200 samples)."""
+    fine = dataclasses.replace(CONFIG, max_step=1e-3)
+    compared = 0
+    assert CONFIG.max_step == 0.01 and CONFIG.parameters()[core.MAX_STEP] == 0.01
+    for deltas in ({}, {"m_b": 0.02, "c": 0.5}, {"m_p": -0.04, "b_f": -0.8}, {"a": -0.6, "I_p": 3.0}):
+        coarse, reference = core.simulate(CONFIG, deltas), core.simulate(fine, deltas)
+        assert coarse["e_pos"] != reference["e_pos"], deltas
+        for key in ("admissible", "stable", "singular", "status"):
+            assert coarse[key] == reference[key], (deltas, key)
+        if reference["admissible"]:  # what the worst cases rank (inadmissible ones are counted)
+            compared += 1
+            for key in ("e_pos_laps", "e_phi_laps"):
+                assert coarse[key] == pytest.approx(reference[key], rel=0, abs=1e-7), (deltas, key)
+    assert compared == 3 and not reference["admissible"]  # the last one: an error bound
+
+
+def test_a_study_saved_without_max_step_ran_the_plants_own():
+    saved = CONFIG.to_dict()
+    assert saved["max_step"] == 0.01 and core.StudyConfig.from_dict(saved) == CONFIG
+    del saved["max_step"]  # a study saved before the field existed
+    old = core.StudyConfig.from_dict(saved)
+    assert old.max_step is None and core.MAX_STEP not in old.parameters()
+    with pytest.raises(ValueError, match="max_step must be finite and > 0"):
+        core.StudyConfig(max_step=0.0)
+
+
+def test_a_resumed_study_with_another_max_step_is_refused(client, tmp_path):
+    montecarlo.run_montecarlo(client, CONFIG, RANGES, 1, seed=2, out_dir=tmp_path, progress=False)
+    with pytest.raises(ValueError, match=r"\(config differ\)"):
+        montecarlo.run_montecarlo(client, dataclasses.replace(CONFIG, max_step=1e-3), RANGES, 2, seed=2,
+                                  out_dir=tmp_path, progress=False)
+
+
+def test_a_failing_sample_in_a_batch_leaves_the_others():
+    """Samples share a task (montecarlo.BATCH_MAX); one that raises is recorded failed alone."""
+    out = montecarlo.simulate_samples(CONFIG, [{"m_b": 0.01}, {"g": 0.1}, {}], retries=1)
+    assert [error is None for _, error in out] == [True, False, True]
+    assert out[1][1].startswith("ValueError: not perturbable: g")
+    assert out[0][0]["admissible"] and out[2][0] == core.simulate(CONFIG) | {"wall_time": out[2][0]["wall_time"]}
+    assert montecarlo.batch_size(1000, 2) == montecarlo.BATCH_MAX and montecarlo.batch_size(10, 2) == 1

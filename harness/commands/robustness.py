@@ -48,6 +48,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     g.add_argument("--ssp", type=Path, default=core.DEFAULT_SSP, help="closed-loop SSP (default: dist/ClosedLoopNative.ssp; dist/ClosedLoop.ssp: the PythonFMU FMUs)")
     g.add_argument("--step", type=float, default=core.StudyConfig.step, help="communication step h [s] (default: 0.01)")
     g.add_argument("--laps", type=int, default=core.StudyConfig.laps, help="horizon in laps of 4*pi s (default: 3)")
+    g.add_argument("--max-step", type=float, default=core.StudyConfig.max_step,
+                   help="the plant's longest RK4 sub-step in every probe [s] (default: 0.01, one sub-step per "
+                        "10 ms step: the metrics agree with 1 ms to 1e-7, harness/robustness/README.md)")
     g.add_argument("--pos-bound", type=float, default=core.StudyConfig.pos_bound,
                    help="bound on the final-lap position error [m] (default: 0.5)")
     g.add_argument("--phi-bound", type=float, default=core.StudyConfig.phi_bound,
@@ -91,12 +94,14 @@ def _config(args: argparse.Namespace) -> core.StudyConfig:
         name, value = parse_assignment(text)
         if name.startswith("plant.") and name[len("plant."):] in PERTURBABLE:
             raise ValueError(f"--set {text}: the studies perturb the plant's {name[len('plant.'):]} themselves")
+        if name == core.MAX_STEP:
+            raise ValueError(f"--set {text}: the study's sub-step is --max-step")
         if isinstance(value, str):
             raise ValueError(f"--set {text}: expected a number or true/false, got {value!r}")
         sets.append((name, float(value)))
     return core.StudyConfig(ssp=str(args.ssp), step=args.step, laps=args.laps, pos_bound=args.pos_bound,
                             phi_bound=args.phi_bound, criterion=getattr(args, "criterion", "final-lap"),
-                            sets=tuple(sets))
+                            sets=tuple(sets), max_step=args.max_step)
 
 
 
@@ -126,7 +131,7 @@ def run(args: argparse.Namespace) -> int:
         with study_lock(args.out), open_client(args.workers, args.scheduler, ssp=config.ssp) as client:
             workers = len(client.scheduler_info()["workers"])
             print(f"dask: {workers} workers ({client.scheduler.address}); circle, {config.laps} laps "
-                  f"({config.stop_time:.2f} s), h = {config.step:g} s")
+                  f"({config.stop_time:.2f} s), h = {config.step:g} s, plant max_step = {config.max_step:g} s")
             code = {"ranges": _ranges, "montecarlo": _montecarlo, "disturbance": _disturbance}[args.study](
                 args, config, client)
     except FolderBusy as exc:
@@ -215,7 +220,7 @@ def _replay(args, config) -> int:
     path = args.samples_file if args.samples_file is not None else args.out / montecarlo.SAMPLES_FILE
     meta = path.parent / montecarlo.META_FILE
     if meta.is_file():  # the study's own horizon, step and criteria
-        config = core.StudyConfig(**json.loads(meta.read_text())["config"])
+        config = core.StudyConfig.from_dict(json.loads(meta.read_text())["config"])
     try:
         records = montecarlo.read_samples(JsonLines(path))
     except ValueError as exc:

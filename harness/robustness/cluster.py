@@ -18,6 +18,7 @@ import os
 from collections.abc import Callable, Iterator
 from typing import Any
 
+import dask
 from distributed import Client, LocalCluster, as_completed
 from distributed.diagnostics.plugin import WorkerPlugin
 
@@ -27,6 +28,11 @@ log = logging.getLogger("harness.robustness")
 
 #: Dask retries of a failed probe before it is recorded as failed.
 DEFAULT_RETRIES = 2
+
+#: Config of the LocalCluster's workers: no statistical profiler. It samples every thread's stack
+#: every 10 ms for the dashboard, taking the interpreter lock from the probe each time; measured
+#: (1 worker, 200 probes): 16.2 s with it, 12.2 s without.
+WORKER_CONFIG = {"distributed.worker.profile.enabled": False}
 
 
 def default_workers() -> int:
@@ -81,8 +87,9 @@ def open_client(workers: int | None = None, scheduler: str | None = None, ssp: s
         client = Client(scheduler)
     else:
         n = workers if workers is not None else default_workers()
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
-                               silence_logs=logging.WARNING if quiet else logging.INFO)
+        with dask.config.set(WORKER_CONFIG):  # the nannies hand this config to their workers
+            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
+                                   silence_logs=logging.WARNING if quiet else logging.INFO)
         client = Client(cluster)
     try:
         if ssp is not None:
@@ -134,10 +141,12 @@ class TaskRunner:
             self._bar.total = (self._bar.total or 0) + n
             self._bar.refresh()
 
-    def submit(self, tag: Any, fn: Callable[..., Any], *args: Any, key: str | None = None, **kwargs: Any) -> None:
-        """Submit ``fn(*args, **kwargs)`` as a task, remembered by ``tag``."""
+    def submit(self, tag: Any, fn: Callable[..., Any], *args: Any, key: str | None = None, probes: int = 1,
+               **kwargs: Any) -> None:
+        """Submit ``fn(*args, **kwargs)`` as a task, remembered by ``tag``; it runs ``probes`` probes
+        (the progress bar counts probes)."""
         future = self.client.submit(fn, *args, retries=self.retries, pure=False, key=key, **kwargs)
-        self._tags[future.key] = tag
+        self._tags[future.key] = (tag, probes)
         self._queue.add(future)
 
     def __iter__(self) -> Iterator[tuple[Any, Any, str | None]]:
@@ -145,7 +154,7 @@ class TaskRunner:
         left (tasks submitted meanwhile included)."""
         try:
             for future in self._queue:
-                tag = self._tags.pop(future.key)
+                tag, probes = self._tags.pop(future.key)
                 try:
                     value, error = future.result(), None
                 except Exception as exc:  # noqa: BLE001 - a failed task is recorded, the study goes on
@@ -153,7 +162,7 @@ class TaskRunner:
                     log.warning("task %s failed after %d retries: %s", future.key, self.retries, error)
                 future.release()
                 if self._bar is not None:
-                    self._bar.update(1)
+                    self._bar.update(probes)
                 yield tag, value, error
         finally:
             self.close()

@@ -76,6 +76,9 @@ DISTURBANCE_INPUTS: tuple[str, ...] = tuple(names.qualified(names.PLANT, d) for 
 #: The admissibility criteria a study can use (module docstring).
 CRITERIA: tuple[str, ...] = ("final-lap", "whole-run")
 
+#: The plant's ``max_step`` parameter (its longest RK4 sub-step) in every probe.
+MAX_STEP = names.qualified(names.PLANT, "max_step")
+
 #: Whole-run criterion: a probe's whole-run position peak may exceed the nominal run's by this
 #: fraction. "Just above the nominal peak": 1 %, four times the peak's own discretisation error
 #: (0.423 m at h = 10 ms against 0.424 m at 2.5 ms: 0.24 %), so that the step does not decide.
@@ -117,6 +120,15 @@ class StudyConfig:
     sets
         Extra ``(component.variable, value)`` parameter values of every probe, e.g.
         ``(("controller.integral_action", 1.0),)``; the plant's perturbed parameters win.
+    max_step
+        The plant's longest RK4 sub-step [s] in every probe (its ``max_step`` parameter; None:
+        the plant FMU's own value, 1 ms, which studies saved before this field existed ran).
+        Default 10 ms: one sub-step per 10 ms communication step, a probe 3.2x cheaper than at
+        1 ms (10 sub-steps). Measured (``benchmarks/study_max_step.py``: the nominal run and 200
+        samples over Table I's ranges, against 1 ms): every metric of the admissible samples
+        changes by at most 4e-8 (m or rad), the nominal run's by 2e-11, and no sample changes its
+        admissible, stable or singular verdict (runs that cross a singular configuration diverge,
+        and whether they end in an FMU error before the stop time depends on round-off).
     """
 
     ssp: str = str(DEFAULT_SSP)
@@ -132,6 +144,7 @@ class StudyConfig:
     criterion: str = "final-lap"
     pos_threshold: float | None = None
     sets: tuple[tuple[str, float], ...] = ()
+    max_step: float | None = 0.01
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "sets", tuple((str(name), float(value)) for name, value in self.sets))
@@ -141,6 +154,10 @@ class StudyConfig:
             raise ValueError(f"laps must be >= 2 (the growth test compares the last two), got {self.laps}")
         if not (self.step > 0 and math.isfinite(self.step)):
             raise ValueError(f"step must be finite and > 0, got {self.step}")
+        if self.max_step is not None and not (self.max_step > 0 and math.isfinite(self.max_step)):
+            raise ValueError(f"max_step must be finite and > 0, got {self.max_step}")
+        if MAX_STEP in dict(self.sets):
+            raise ValueError(f"{MAX_STEP} is the study's max_step, not one of its sets")
         RunOptions(stop_time=self.stop_time, step_size=self.step)  # refuses an absurd step count up front
 
     @property
@@ -156,6 +173,18 @@ class StudyConfig:
     def to_dict(self) -> dict[str, Any]:
         """Plain values, as JSON gives them back (``sets`` as lists)."""
         return asdict(self) | {"sets": [list(pair) for pair in self.sets]}
+
+    @classmethod
+    def from_dict(cls, saved: Mapping[str, Any]) -> "StudyConfig":
+        """The config :meth:`to_dict` saved; a study saved before ``max_step`` was a field ran
+        the plant FMU's own value (None)."""
+        return cls(**({"max_step": None} | dict(saved)))
+
+    def parameters(self, deltas: Mapping[str, float] | None = None) -> dict[str, float]:
+        """Every probe's parameter values: the ``sets``, the plant's ``max_step`` and the plant's
+        parameters perturbed by ``deltas`` (:func:`plant_parameters`)."""
+        own = {MAX_STEP: self.max_step} if self.max_step is not None else {}
+        return {**dict(self.sets), **own, **plant_parameters(deltas or {})}
 
     def pinned(self) -> "StudyConfig":
         """This config bound to the SSP file as it is now: its absolute path (a Dask worker may run
@@ -349,7 +378,7 @@ def simulate(config: StudyConfig, deltas: Mapping[str, float] | None = None,
         raise SspChanged(f"{config.ssp} changed since the study started (sha256 {ssp_digest(config.ssp)[:12]}..., "
                          f"the study's {config.ssp_digest[:12]}...): its FMUs were rebuilt")
     options = RunOptions(stop_time=config.stop_time, step_size=config.step, parameter_set=config.scenario,
-                         parameters={**dict(config.sets), **plant_parameters(deltas or {})}, logging_on=False)
+                         parameters=config.parameters(deltas), logging_on=False)
     inputs = {name: disturbance for name in DISTURBANCE_INPUTS} if disturbance is not None else None
     start = time.perf_counter()
     with _quiet():

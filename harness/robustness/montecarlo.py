@@ -27,11 +27,17 @@ import numpy as np
 from omnimav_fmu.params import PERTURBABLE, UNITS, VehicleParams
 
 from . import core
-from .cluster import DEFAULT_RETRIES, TaskRunner
+from .cluster import DEFAULT_RETRIES, TaskRunner, describe
 from .store import DamagedStore, JsonLines
 
 SAMPLES_FILE = "montecarlo.jsonl"
 META_FILE = "montecarlo.meta.json"
+
+#: Most samples one Dask task runs. A task costs the client and scheduler about 10 ms of CPU
+#: besides its probes (measured: 200 tasks of 20 ms on 2 workers, 2.2 s of the client's CPU), as
+#: much as a quarter of a probe; batches of samples share it, and a study stopped or a worker
+#: lost loses at most the batches in flight.
+BATCH_MAX = 10
 
 #: The worst cases reported: (key, metric, label).
 WORST = (("pos", "e_pos", "position error E_pos"), ("phi", "e_phi", "phi error E_phi"),
@@ -127,6 +133,32 @@ def _check_meta(out_dir: Path, meta: dict[str, Any], resume: bool) -> None:
     path.write_text(json.dumps(meta, indent=1, sort_keys=True) + "\n")
 
 
+def batch_size(samples: int, workers: int) -> int:
+    """Samples a task runs: at least 8 tasks per worker (so the last ones finish together), at most
+    :data:`BATCH_MAX`."""
+    return max(1, min(BATCH_MAX, samples // (8 * max(1, workers))))
+
+
+def simulate_samples(config: core.StudyConfig, batch: list[dict[str, float]],
+                     retries: int = DEFAULT_RETRIES) -> list[tuple[dict[str, Any] | None, str | None]]:
+    """One task: :func:`harness.robustness.core.simulate` of each sample's ``deltas`` in ``batch``.
+
+    Returns ``(probe, None)`` per sample, or ``(None, error)`` for a sample whose probe still raised
+    after ``retries`` more attempts (as a task of its own would be retried); the other samples of
+    the batch are not affected.
+    """
+    out: list[tuple[dict[str, Any] | None, str | None]] = []
+    for deltas in batch:
+        for attempt in range(retries + 1):
+            try:
+                out.append((core.simulate(config, deltas), None))
+                break
+            except Exception as exc:  # noqa: BLE001 - recorded as the sample's error, the batch goes on
+                if attempt == retries:
+                    out.append((None, describe(exc)))
+    return out
+
+
 def run_montecarlo(client, config: core.StudyConfig, ranges: Mapping[str, tuple[float, float]], samples: int,
                    seed: int, out_dir: str | Path, resume: bool = True, retry_failed: bool = False,
                    retries: int = DEFAULT_RETRIES, progress: bool = True,
@@ -150,7 +182,7 @@ def run_montecarlo(client, config: core.StudyConfig, ranges: Mapping[str, tuple[
     retry_failed
         Also recompute the ids recorded as ``failed`` (task errors), appending new records.
     retries
-        Dask retries of a failing sample before it is recorded as failed.
+        Retries of a failing sample (in its task) before it is recorded as failed.
     on_record
         Called with every new record after it is saved (e.g. to stop a study in a test).
 
@@ -172,21 +204,25 @@ def run_montecarlo(client, config: core.StudyConfig, ranges: Mapping[str, tuple[
     records = read_samples(store)
     todo = [i for i in range(samples) if i not in records or (retry_failed and records[i]["status"] == "failed")]
     runner = TaskRunner(client, retries=retries, progress=progress, desc="montecarlo", total=len(todo))
-    for i in todo:
-        deltas = sample_deltas(ranges, seed, i)
-        runner.submit((i, deltas), core.simulate, config, deltas, key=f"mc-{seed}-{i}-{id(runner)}")
+    size = batch_size(len(todo), len(client.scheduler_info()["workers"]))
+    for start in range(0, len(todo), size):
+        ids = todo[start:start + size]
+        batch = [sample_deltas(ranges, seed, i) for i in ids]
+        runner.submit(list(zip(ids, batch)), simulate_samples, config, batch, retries, probes=len(ids),
+                      key=f"mc-{seed}-{ids[0]}-{id(runner)}")
     computed = []
-    for (i, deltas), value, error in runner:
-        record = {"id": i, "seed": int(seed), "deltas": deltas}
-        if error is not None:
-            record.update(status="failed", error=error, result=None)
-        else:
-            record.update(status=value["status"], error=value["message"], result=value)
-        store.append(record)
-        records[i] = record
-        computed.append(i)
-        if on_record is not None:
-            on_record(record)
+    for tagged, values, task_error in runner:
+        for (i, deltas), (value, error) in zip(tagged, values or [(None, task_error)] * len(tagged)):
+            record = {"id": i, "seed": int(seed), "deltas": deltas}
+            if error is not None:
+                record.update(status="failed", error=error, result=None)
+            else:
+                record.update(status=value["status"], error=value["message"], result=value)
+            store.append(record)
+            records[i] = record
+            computed.append(i)
+            if on_record is not None:
+                on_record(record)
     wanted = {i: records[i] for i in range(samples) if i in records}
     return MonteCarloResult(wanted, computed, store.path, worst_cases(wanted))
 
