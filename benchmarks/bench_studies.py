@@ -8,6 +8,9 @@
    (other processes sharing the cores only ever slow a measurement down).
 2. Growth of a Monte Carlo study's wall time with its number of samples (default 10, 30, 100;
    ``--sizes 10 100 1000`` for the full range), on one cluster, each study from scratch.
+3. The whole ``omnimav robustness montecarlo --samples 1000`` process (``--command-samples``; 0
+   skips it), cluster start-up, the worst cases' replay and Fig. 4 included, on the ranges of
+   the committed final-lap Table I (``docs/results/paper-law/table1.csv``): the target is <= 25 s.
 
 First the floor: the CPU time of each FMU's doStep alone at the study's step, and what a probe
 and 1000 probes on 2 workers spend inside the FMUs at least, whatever the master does.
@@ -27,6 +30,8 @@ import argparse
 import json
 import os
 import shutil
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -35,6 +40,10 @@ from bench_cosim import do_step_alone
 from harness.cosim.master import load_system
 from harness.robustness import core, montecarlo
 from harness.robustness.cluster import TaskRunner, open_client
+
+ROOT = Path(__file__).resolve().parents[1]
+#: The ranges the whole command's Monte Carlo draws from (the committed final-lap Table I).
+TABLE1 = ROOT / "docs" / "results" / "paper-law" / "table1.csv"
 
 #: Ranges of the benchmark's samples (the order of the paper's: masses tight, the rest loose).
 RANGES = {"a": (-0.2, 0.2), "c": (-0.1, 1.0), "m_p": (-0.03, 0.03), "m_b": (-0.03, 0.03), "b_f": (-0.3, 0.3),
@@ -57,13 +66,17 @@ def throughput(workers: int, batch: int, config: core.StudyConfig, seed: int = 1
         _warm(client, config, workers)
         runner = TaskRunner(client, progress=False)
         start = time.perf_counter()
-        for i in range(batch):
-            runner.submit(i, core.simulate, config, montecarlo.sample_deltas(RANGES, seed, i), key=f"tp-{i}-{id(runner)}")
+        size = montecarlo.batch_size(batch, workers)  # as the study batches them
+        for first in range(0, batch, size):
+            deltas = [montecarlo.sample_deltas(RANGES, seed, i) for i in range(first, min(first + size, batch))]
+            runner.submit(first, montecarlo.simulate_samples, config, deltas, key=f"tp-{first}-{id(runner)}")
         pids, errors = set(), 0
-        for _, value, error in runner:
-            errors += error is not None
-            if value is not None:
-                pids.add(value["pid"])
+        for _, values, task_error in runner:
+            errors += task_error is not None
+            for value, error in values or []:
+                errors += error is not None
+                if value is not None:
+                    pids.add(value["pid"])
         wall = time.perf_counter() - start
     return {"workers": workers, "batch": batch, "wall": wall, "throughput": batch / wall, "processes": len(pids),
             "errors": errors}
@@ -101,21 +114,42 @@ def growth(sizes: list[int], config: core.StudyConfig, workers: int | None) -> l
     return out
 
 
+def command(samples: int, workers: int | None) -> dict:
+    """Wall time of the whole ``omnimav robustness montecarlo`` process (a fresh study in a temporary
+    folder), and the load average before and after."""
+    with tempfile.TemporaryDirectory(prefix="bench-mc-command-") as out:
+        args = [sys.executable, "-m", "harness.commands.cli", "robustness", "montecarlo", "--samples", str(samples),
+                "--ranges", str(TABLE1), "--out", out, "--quiet"] + (["--workers", str(workers)] if workers else [])
+        load = os.getloadavg()[0]
+        start = time.perf_counter()
+        subprocess.run(args, check=True, capture_output=True, cwd=ROOT)
+        wall = time.perf_counter() - start
+    return {"samples": samples, "wall": wall, "load_before": load, "load_after": os.getloadavg()[0]}
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run both measurements and print them (and write JSON if asked)."""
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--batch", type=int, default=16, help="samples of the throughput batch (default 16)")
+    p.add_argument("--batch", type=int, default=160, help="samples of the throughput batch (default 160)")
     p.add_argument("--repeat", type=int, default=2, help="alternated repetitions of each cluster size; the best counts")
     p.add_argument("--sizes", type=int, nargs="+", default=[10, 30, 100], help="Monte Carlo sizes (default 10 30 100)")
     p.add_argument("--laps", type=int, default=core.StudyConfig.laps)
     p.add_argument("--step", type=float, default=core.StudyConfig.step)
     p.add_argument("--workers", type=int, default=None, help="workers of the growth study (default: one per CPU)")
     p.add_argument("--skip-growth", action="store_true")
+    p.add_argument("--command-samples", type=int, default=1000,
+                   help="samples of the whole command's run (default 1000; 0: skip it)")
     p.add_argument("--json", type=Path, default=None, help="also write the numbers there")
     args = p.parse_args(argv)
     config = core.StudyConfig(laps=args.laps, step=args.step)
     print(f"circle, {config.laps} laps ({config.stop_time:.1f} s), h = {config.step:g} s; "
-          f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f}", flush=True)
+          f"plant max_step = {config.max_step:g} s; {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f}",
+          flush=True)
+    if args.command_samples:
+        whole = command(args.command_samples, args.workers)
+        print(f"whole 'omnimav robustness montecarlo --samples {whole['samples']}' process: {whole['wall']:.1f} s "
+              f"(target <= 25 s; load average {whole['load_before']:.2f} before, {whole['load_after']:.2f} after)",
+              flush=True)
     per_step, floor = fmu_floor(config)
     print("  the FMUs alone, CPU per communication step: " + ", ".join(f"{k} {v:.1f} us" for k, v in per_step.items())
           + f"; a probe's FMU work {floor * 1e3:.0f} ms, 1000 probes on 2 workers >= {1000 * floor / 2:.0f} s", flush=True)
@@ -133,6 +167,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"  speed-up 2 vs 1 workers (best of {args.repeat} each): {ratio:.2f}x (target >= 1.8x); "
           f"1000 samples at this rate on 2 workers: {1000 / two['throughput']:.0f} s (target <= 25 s)", flush=True)
     report = {"config": config.to_dict(), "throughput": runs[1] + runs[2], "ratio": ratio}
+    if args.command_samples:
+        report["command"] = whole
     if not args.skip_growth:
         print("Monte Carlo growth:", flush=True)
         report["growth"] = growth(args.sizes, config, args.workers)

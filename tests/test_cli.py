@@ -11,6 +11,9 @@ from pathlib import Path
 import matplotlib.image
 import pytest
 
+from harness.cosim.results import read_csv
+from harness.report.background_plots import draw_detached, error_file, figure_files, wait_for_figures
+
 ROOT = Path(__file__).resolve().parents[1]
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
@@ -71,7 +74,10 @@ def test_sim1_csv_final_row(sim1) -> None:
 
 
 def test_sim1_figures(sim1) -> None:
-    _, out = sim1
+    done, out = sim1
+    wait_for_figures(out, "sim1")  # drawn by a detached process: the command did not wait for them
+    assert "drawn by process" in done.stdout
+    assert not error_file(out, "sim1").exists() and not list(out.glob(".sim1.figures-*"))  # no temporary left
     for kind in ("pose", "velocities", "inputs"):
         assert_png(out / f"sim1_{kind}.png")
     assert not (out / "sim1_path.png").exists()  # no path figure for a set-point
@@ -87,8 +93,29 @@ def test_circle_with_jacobi_set_and_ssp(tmp_path: Path) -> None:
     assert rows[-1]["time"] == pytest.approx(6.0)
     assert rows[-1]["reference.x_ref"] == pytest.approx(5.0 + math.cos(3.0), abs=1e-12)
     assert abs(rows[-1]["plant.x"] - rows[-1]["reference.x_ref"]) < 0.2
+    wait_for_figures(tmp_path, "circle")
     for kind in ("pose", "velocities", "inputs", "path"):
         assert_png(tmp_path / f"circle_{kind}.png")
+
+
+def test_figures_are_locked_until_drawn_and_appear_whole(sim1, tmp_path: Path) -> None:
+    """The drawing process holds the lock from the moment draw_detached returns until the last
+    figure is in place; a figure is never half-written (drawn aside, then renamed)."""
+    import fcntl
+
+    result = read_csv(sim1[1] / "sim1.csv")
+    pid = draw_detached(result, tmp_path, "again", tracking=True, title="again")
+    assert isinstance(pid, int)
+    with (tmp_path / ".again.figures.lock").open() as lock:
+        with pytest.raises(BlockingIOError):
+            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)  # still drawing
+        for path in figure_files(tmp_path, "again", True):
+            assert not path.exists() or path.stat().st_size > 10_000
+        wait_for_figures(tmp_path, "again")
+        fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)  # free now
+    for path in figure_files(tmp_path, "again", True):
+        assert_png(path)
+    wait_for_figures(tmp_path / "nothing-drawn-here", "again")  # returns at once
 
 
 def test_set_changes_the_run(tmp_path: Path) -> None:

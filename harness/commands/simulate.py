@@ -11,6 +11,10 @@ Examples::
 
 A run stops where the controller flags a singular configuration (cos(theta_1) or u_Ns through 0),
 keeps the rows so far and exits with status 1 (--through-singular: keep going).
+
+The CSV is complete when the command exits; the figures are drawn by a detached process and
+appear a second or two later (harness/report/background_plots.py: the next run of the same
+scenario into the same folder waits for them, and wait_for_figures(OUT, SCENARIO) does).
 """
 from __future__ import annotations
 
@@ -22,12 +26,10 @@ from pathlib import Path
 
 from omnimav_fmu import names
 
-from ..report.background_plots import BackgroundPlotter
 from ..cosim.options import METHODS, RunOptions
 from ..systems.scenarios import SCENARIO_NAMES, TRACKING
 
-# FMPy, lxml and the master are imported by _run, after the plotting process is forked (it
-# imports matplotlib meanwhile)
+# FMPy, lxml and the master are imported by run, after the arguments are parsed
 
 #: The SSP run when --ssp is not given: the native FMUs (the PythonFMU FMUs' C twins: same
 #: variables, same results to ~1e-12, about 7x faster; dist/ClosedLoop.ssp runs the PythonFMU ones).
@@ -78,13 +80,6 @@ def _error(message: str) -> int:
 def run(args: argparse.Namespace) -> int:
     """Run the scenario; 0 on success, 1 if the run failed, 2 for bad arguments."""
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
-    if args.no_plots:
-        return _run(args, None)
-    with BackgroundPlotter() as plotter:  # forked now: imports matplotlib while the FMUs step
-        return _run(args, plotter)
-
-
-def _run(args: argparse.Namespace, plotter: BackgroundPlotter | None) -> int:
     from ..cosim.connections import ConnectionError
     from ..cosim.master import PreparedSystem, load_system, run_prepared
     from ..cosim.ordering import AlgebraicLoopError
@@ -138,14 +133,20 @@ def _run(args: argparse.Namespace, plotter: BackgroundPlotter | None) -> int:
         print(prepared.describe(), end="\n\n")
     print(f"{scenario.description}\n  {ssp.name}, {args.method}, h = {step:g} s, stop = {stop:g} s")
     result = run_prepared(prepared)
-    plotting = plotter is not None and len(result.time) > 1
-    if plotting:
-        plotter.draw(result, out_dir, args.scenario, args.scenario in TRACKING, title=args.scenario)
+    figures: list[Path] = []
+    if not args.no_plots and len(result.time) > 1:
+        from ..report.background_plots import draw_detached, figure_files
+
+        tracking = args.scenario in TRACKING
+        figures = figure_files(out_dir, args.scenario, tracking)
+        drawer = draw_detached(result, out_dir, args.scenario, tracking, title=args.scenario)
     result.to_csv(csv_path)  # while the figures are drawn
     print(format_summary(summarize(result)))
     print(f"  results: {csv_path}")
-    if plotting:
-        for path in plotter.files():
+    if figures:
+        print(f"  figures, drawn by process {drawer} in the background (ready in a few seconds):"
+              if drawer is not None else "  figures:")
+        for path in figures:
             print(f"  figure:  {path}")
     print(f"  animate: .venv/bin/omnimav animate {csv_path}   (a GIF of the run)")
     if not result.ok:

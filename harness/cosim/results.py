@@ -2,10 +2,12 @@
 from __future__ import annotations
 
 import csv
+import io
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+import orjson
 
 #: Rows a figure draws at most (a 1 ms run of 20 s has 20001; the eye sees no difference).
 PLOT_ROWS = 2000
@@ -72,13 +74,15 @@ class Result:
         return self.simulated_time / self.wall_time if self.wall_time > 0 else float("inf")
 
     def to_csv(self, path: str | Path) -> Path:
-        """Write ``time`` then one column per variable, full double precision."""
+        """Write ``time`` then one column per variable, every value exactly (:func:`csv_rows`)."""
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
-        with path.open("w", newline="") as f:
-            csv.writer(f).writerow(["time", *self.columns])
-            f.writelines(f"{t!r},{','.join(map(repr, row))}\r\n"
-                         for t, row in zip(self.time.tolist(), self.values.tolist()))
+        header = io.StringIO()
+        csv.writer(header).writerow(["time", *self.columns])
+        table = np.column_stack([self.time, self.values]) if len(self.time) else np.empty((0, 1 + len(self.columns)))
+        with path.open("wb") as f:
+            f.write(header.getvalue().encode())
+            f.write(csv_rows(table))
         return path
 
     def thinned(self, max_rows: int) -> "Result":
@@ -87,6 +91,27 @@ class Result:
         rows = np.unique(np.r_[np.arange(0, len(self.time), k), len(self.time) - 1]) if len(self.time) else []
         return Result(self.columns, self.time[rows], self.values[rows], self.ok, self.message, self.wall_time,
                       self.method, self.step_size, self.info)
+
+
+def csv_rows(table: np.ndarray) -> bytes:
+    """The CSV lines (``\\r\\n`` each) of ``table``'s rows, every float in the shortest digits that
+    read back as the same double.
+
+    orjson writes them (its shortest round-trip float printer is about ten times faster than
+    ``repr``: a 20 s run at h = 1 ms has 640 000 values); a row that holds a NaN or an infinity,
+    which JSON has no number for, is written with ``repr`` (``nan``, ``inf``), as ``float`` reads it.
+    """
+    table = np.ascontiguousarray(table, dtype=float)
+    if not len(table):
+        return b""
+    finite = np.isfinite(table).all(axis=1)
+    if finite.all():
+        text = orjson.dumps(table, option=orjson.OPT_SERIALIZE_NUMPY)  # b"[[t,v,...],[t,v,...]]"
+        return text[2:-2].replace(b"],[", b"\r\n") + b"\r\n"
+    starts = np.r_[0, np.flatnonzero(np.diff(finite)) + 1, len(table)]  # runs of finite and of other rows
+    return b"".join(csv_rows(table[a:b]) if finite[a] else
+                    "".join(",".join(map(repr, row)) + "\r\n" for row in table[a:b].tolist()).encode()
+                    for a, b in zip(starts[:-1], starts[1:]))
 
 
 def read_csv(path: str | Path) -> Result:

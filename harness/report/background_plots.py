@@ -1,16 +1,26 @@
-"""Draw a run's figures in a child process, while the parent simulates and writes the CSV.
+"""Draw a run's figures in a detached process: the command that ran it does not wait for them.
 
-``omnimav simulate`` spends about as long on its figures (importing matplotlib, drawing three
-PNGs) as on a 20 s Sim 1 with the native FMUs. The child is forked before the run starts (before
-``omnimav simulate`` imports numpy, FMPy or the library), imports matplotlib while the parent
-loads and steps the FMUs, and draws once the parent hands it the result (the rows the figures
-draw, sent by a thread so the parent need not wait for the child's imports); the parent writes
-the CSV meanwhile. On the project's two cores this takes most of the figures off the critical path. Where ``fork`` is not available the figures are drawn in the process.
+Importing matplotlib and drawing three or four PNGs costs more than the rest of ``omnimav
+simulate`` together (about twice a 20 s Sim 1 at h = 1 ms with the native FMUs). Once the run has
+ended, :func:`draw_detached` forks a process (the result reaches it copy-on-write, nothing is
+sent) that leaves the command's session, draws the figures into a temporary folder beside them
+and renames each into place when it is complete: a figure file is never seen half-written. The
+command writes its CSV and prints its summary meanwhile and exits; the figures follow a second or
+two later.
+
+No race: the drawing process holds an exclusive lock (``flock``) on ``OUT/.STEM.figures.lock``
+until its last figure is in place. The next ``omnimav simulate`` of the same scenario into the
+same folder takes that lock before it starts its own drawing (so an earlier run's figures never
+overwrite a later run's), and :func:`wait_for_figures` returns once they are done (tests, scripts
+that read the PNGs). A drawing that fails leaves its traceback in ``OUT/STEM_figures.error``
+(removed by the next drawing that succeeds). Where ``fork`` is not available, the figures are
+drawn in the process before :func:`draw_detached` returns.
 """
 from __future__ import annotations
 
-import multiprocessing
-import threading
+import os
+import sys
+import tempfile
 import traceback
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -18,94 +28,113 @@ from typing import TYPE_CHECKING
 if TYPE_CHECKING:
     from ..cosim.results import Result
 
+#: The figures of every run, ``STEM_KIND.png``; a tracking scenario also gets ``STEM_path.png``.
+KINDS = ("pose", "velocities", "inputs")
+TRACKING_KINDS = ("path",)
 
-def _serve(connection) -> None:
-    """Child: import the plotting module, wait for one job, draw it, send back the files."""
+
+def figure_files(out_dir: str | Path, stem: str, tracking: bool) -> list[Path]:
+    """The PNG files :func:`harness.report.plots.plot_all` writes for a run."""
+    kinds = KINDS + (TRACKING_KINDS if tracking else ())
+    return [Path(out_dir) / f"{stem}_{kind}.png" for kind in kinds]
+
+
+def error_file(out_dir: str | Path, stem: str) -> Path:
+    """Where a failed drawing leaves its traceback."""
+    return Path(out_dir) / f"{stem}_figures.error"
+
+
+def _lock_file(out_dir: str | Path, stem: str) -> Path:
+    return Path(out_dir) / f".{stem}.figures.lock"
+
+
+def wait_for_figures(out_dir: str | Path, stem: str) -> None:
+    """Return once no process is drawing ``stem``'s figures into ``out_dir`` (at once if none is)."""
+    import fcntl
+
     try:
-        from . import plots
-
-        job = connection.recv()
-        if job is None:
-            return
-        result, out_dir, stem, tracking, title = job
-        connection.send(("ok", plots.plot_all(result, out_dir, stem, tracking, title=title)))
-    except EOFError:  # the parent went away without a job
+        fd = os.open(_lock_file(out_dir, stem), os.O_RDONLY)
+    except FileNotFoundError:
         return
-    except Exception:  # noqa: BLE001  (reported to the parent, which raises it)
-        connection.send(("error", traceback.format_exc()))
+    try:
+        fcntl.flock(fd, fcntl.LOCK_SH)
     finally:
-        connection.close()
+        os.close(fd)
 
 
-class BackgroundPlotter:
-    """One figure job, drawn by a process started now.
+def _draw(result: Result, out_dir: Path, stem: str, tracking: bool, title: str) -> list[Path]:
+    """Draw into a temporary folder in ``out_dir``, then move each complete file into place."""
+    from . import plots
 
-    Use as a context manager; :meth:`draw` hands over the result, :meth:`files` waits for the
-    PNGs. Leaving the context without a job stops the child.
+    placed = []
+    with tempfile.TemporaryDirectory(dir=out_dir, prefix=f".{stem}.figures-") as tmp:
+        for drawn in plots.plot_all(result, Path(tmp), stem, tracking, title=title):
+            placed.append(out_dir / drawn.name)
+            os.replace(drawn, placed[-1])
+    error_file(out_dir, stem).unlink(missing_ok=True)
+    return placed
+
+
+def draw_detached(result: Result, out_dir: str | Path, stem: str, tracking: bool, title: str = "") -> int | None:
+    """Start drawing :func:`figure_files` of ``result`` into ``out_dir`` in a detached process.
+
+    Waits first for a drawing of the same ``stem`` into ``out_dir`` that is still going on.
+
+    Returns
+    -------
+    int or None
+        The drawing process's id; None if the figures were drawn here (no ``fork``).
     """
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    if not hasattr(os, "fork"):  # pragma: no cover - not POSIX
+        _draw(result, out_dir, stem, tracking, title)
+        return None
+    import fcntl
 
-    def __init__(self) -> None:
-        self._process = None
-        self._connection = None
-        if "fork" in multiprocessing.get_all_start_methods():
-            context = multiprocessing.get_context("fork")
-            self._connection, child = context.Pipe()
-            self._process = context.Process(target=_serve, args=(child,), name="omnimav-plots", daemon=True)
-            self._process.start()
-            child.close()
-        self._inline: list[Path] | None = None
-        self._sender: threading.Thread | None = None
+    fd = os.open(_lock_file(out_dir, stem), os.O_RDWR | os.O_CREAT, 0o644)
+    fcntl.flock(fd, fcntl.LOCK_EX)  # an earlier run's figures of this stem first
+    sys.stdout.flush()
+    sys.stderr.flush()
+    read, write = os.pipe()
+    first = os.fork()
+    if first == 0:  # the first child forks the drawing process and ends at once: no zombie is left
+        os.close(read)
+        code = 0
+        try:
+            os.setsid()  # out of the command's session: a Ctrl-C there does not cut a figure
+            drawer = os.fork()
+            if drawer == 0:
+                os.close(write)
+                _detached_child(result, out_dir, stem, tracking, title)
+            os.write(write, str(drawer).encode())
+        except BaseException:  # noqa: BLE001 - the parent reads no pid and reports it
+            code = 1
+        finally:
+            os._exit(code)
+    os.close(write)
+    os.close(fd)  # the drawing process holds the lock now (the same open file)
+    with os.fdopen(read, "rb") as pipe:
+        pid = pipe.read()
+    os.waitpid(first, 0)
+    if not pid:
+        raise RuntimeError("could not start the process that draws the figures")
+    return int(pid)
 
-    def draw(self, result: Result, out_dir: Path, stem: str, tracking: bool, title: str = "") -> None:
-        """Start drawing ``stem_*.png`` of ``result`` into ``out_dir`` (see :func:`harness.report.plots.plot_all`)."""
-        if self._process is None:
-            from .plots import plot_all
 
-            self._inline = plot_all(result, out_dir, stem, tracking, title=title)
-            return
-        from ..cosim.results import PLOT_ROWS
-
-        # sent by a thread: the child takes the job only once it has imported matplotlib, and the
-        # parent writes the CSV meanwhile; only the rows the figures draw are sent
-        job = (result.thinned(PLOT_ROWS), Path(out_dir), stem, tracking, title)
-        self._sender = threading.Thread(target=self._connection.send, args=(job,), name="omnimav-plots-send",
-                                        daemon=True)
-        self._sender.start()
-
-    def files(self) -> list[Path]:
-        """The PNG files written (waits for the child).
-
-        Raises
-        ------
-        RuntimeError
-            With the child's traceback if drawing failed.
-        """
-        if self._process is None:
-            return list(self._inline or [])
-        self._sender.join()
-        status, payload = self._connection.recv()
-        self._process.join()
-        if status != "ok":
-            raise RuntimeError(f"drawing the figures failed:\n{payload}")
-        return payload
-
-    def close(self) -> None:
-        """Stop the child if it still waits for a job."""
-        if self._sender is not None:
-            self._sender.join(timeout=5)
-        if self._process is not None and self._process.is_alive():
-            try:
-                self._connection.send(None)
-            except (BrokenPipeError, OSError):
-                pass
-            self._process.join(timeout=5)
-            if self._process.is_alive():
-                self._process.kill()
-        if self._connection is not None:
-            self._connection.close()
-
-    def __enter__(self) -> "BackgroundPlotter":
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
+def _detached_child(result: Result, out_dir: Path, stem: str, tracking: bool, title: str) -> None:
+    """The drawing process: no terminal, draw, record a failure, end without Python's exit handlers."""
+    code = 1
+    try:
+        devnull = os.open(os.devnull, os.O_RDWR)
+        for std in (0, 1, 2):  # a caller that reads the command's output is not kept waiting for it
+            os.dup2(devnull, std)
+        _draw(result, out_dir, stem, tracking, title)
+        code = 0
+    except BaseException:  # noqa: BLE001 - reported in the error file
+        try:
+            error_file(out_dir, stem).write_text(traceback.format_exc())
+        except OSError:
+            pass
+    finally:
+        os._exit(code)

@@ -10,6 +10,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 from ..cosim.results import PLOT_ROWS, Result  # noqa: E402
+from .background_plots import figure_files  # noqa: E402
 
 
 def _columns(result: Result, component: str, names: list[str]) -> list[str]:
@@ -110,12 +111,7 @@ def plot_path(result: Result, path: Path, title: str = "") -> Path:
 def plot_all(result: Result, out_dir: Path, stem: str, tracking: bool, title: str = "") -> list[Path]:
     """Write ``stem_pose.png``, ``stem_velocities.png``, ``stem_inputs.png`` (and ``stem_path.png``
     for tracking) into ``out_dir``; returns the files written."""
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    Path(out_dir).mkdir(parents=True, exist_ok=True)
     result = result.thinned(PLOT_ROWS)
-    files = [plot_pose(result, out_dir / f"{stem}_pose.png", title),
-             plot_velocities(result, out_dir / f"{stem}_velocities.png", title),
-             plot_inputs(result, out_dir / f"{stem}_inputs.png", title)]
-    if tracking:
-        files.append(plot_path(result, out_dir / f"{stem}_path.png", title))
-    return files
+    drawers = (plot_pose, plot_velocities, plot_inputs, plot_path)  # in the order of figure_files
+    return [draw(result, path, title) for draw, path in zip(drawers, figure_files(out_dir, stem, tracking))]
