@@ -139,9 +139,12 @@ def do_step_alone(fmu: str, h: float, calls: int = 5000, clock=time.perf_counter
 
 def cli(h: float, stop: float, ssp: Path | None = None) -> float:
     """Wall time of the whole ``omnimav simulate sim1`` process (default SSP unless ``ssp``)."""
+    from harness.report.background_plots import wait_for_figures
+
     out = ROOT / "results" / "bench"
     command = [str(ROOT / ".venv" / "bin" / "omnimav"), "simulate", "sim1", "--step", str(h), "--stop", str(stop),
                "--out", str(out), "--quiet"] + (["--ssp", str(ssp)] if ssp else [])
+    wait_for_figures(out, "sim1")  # the previous run's figures, drawn in the background, are not this run's cost
     start = time.perf_counter()
     subprocess.run(command, check=True, capture_output=True)
     return time.perf_counter() - start
@@ -171,8 +174,9 @@ def main() -> None:
     for h, ssp in ((1e-3, None), (1e-2, None), (1e-3, SETS["PythonFMU"][0])):
         wall = cli(h, stop, ssp)
         which = f" --ssp {ssp.relative_to(ROOT)}" if ssp else ""
+        target = " (target >= 25)" if h == 1e-3 and ssp is None else ""
         print(f"whole 'omnimav simulate sim1 --step {h:g}{which}' process: {wall:.2f} s wall, "
-              f"real-time factor {stop / wall:.1f}")
+              f"real-time factor {stop / wall:.1f}{target}")
 
 
 if __name__ == "__main__":

@@ -3,10 +3,12 @@
 Run: ``.venv/bin/python benchmarks/profile_simulate.py [--step 0.001] [--repeat 3]`` (after ``./build.sh``).
 Prints, in one run:
 
-* the wall time of the whole process (best of ``--repeat``) and its real-time factor, with and
-  without the figures (``--no-plots``);
-* in CPU time, the parent's and the plotting child's (a process forked at the start draws the
-  figures, :mod:`harness.report.background_plots`), and the parent's phases from cProfile: the imports,
+* the wall time of the whole process (best of ``--repeat``) and its real-time factor against the
+  target (>= 25 at h = 1 ms), with and without the figures (``--no-plots``), and how long after the
+  command's exit the figures are ready (a detached process draws them,
+  :mod:`harness.report.background_plots`; every run first waits for the previous run's figures, so
+  that it does not pay for them);
+* the command's CPU time, and its phases from cProfile: the imports,
   reading the SSP and the FMUs' model descriptions, the checks, the run (loading, instantiating,
   initialising and stepping the FMUs), the CSV, the summary;
 * the slowest imports (``python -X importtime``), cumulative, top-level packages only.
@@ -14,6 +16,7 @@ Prints, in one run:
 from __future__ import annotations
 
 import argparse
+import os
 import pstats
 import re
 import subprocess
@@ -41,19 +44,23 @@ def arguments(step: float, out: Path, plots: bool) -> list[str]:
     return ["simulate", "sim1", "--step", str(step), "--out", str(out), "--quiet"] + ([] if plots else ["--no-plots"])
 
 
-def wall(step: float, out: Path, plots: bool, repeat: int) -> float:
-    """Best wall time of the whole process."""
-    best = float("inf")
+def wall(step: float, out: Path, plots: bool, repeat: int) -> tuple[float, float]:
+    """Best wall time of the whole process, and the longest wait after it for its figures."""
+    from harness.report.background_plots import wait_for_figures
+
+    best, figures = float("inf"), 0.0
     for _ in range(repeat):
+        wait_for_figures(out, "sim1")  # the previous run's figures are not this run's cost
         start = time.perf_counter()
         subprocess.run([str(OMNIMAV), *arguments(step, out, plots)], check=True, capture_output=True)
-        best = min(best, time.perf_counter() - start)
-    return best
+        end = time.perf_counter()
+        wait_for_figures(out, "sim1")
+        best, figures = min(best, end - start), max(figures, time.perf_counter() - end)
+    return best, figures
 
 
-#: Runs the CLI in a child interpreter, under cProfile with a CPU-time clock if a file is given
-#: (the plotting process, forked from it, is then profiled too: only the parent's times count),
-#: and prints the CPU time of the process and of its children (the plotting process).
+#: Runs the CLI in a child interpreter, under cProfile with a CPU-time clock if a file is given,
+#: and prints the CPU time of the process (the detached drawing process is not its child).
 _CHILD = """
 import cProfile, resource, sys, time
 from harness.commands.cli import main
@@ -61,20 +68,22 @@ profile = cProfile.Profile(time.process_time) if sys.argv[1] else None
 if profile: profile.enable()
 main(sys.argv[2:])
 if profile: profile.disable(); profile.dump_stats(sys.argv[1])
-own, child = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
-print("CPU", own.ru_utime + own.ru_stime, child.ru_utime + child.ru_stime)
+own = resource.getrusage(resource.RUSAGE_SELF)
+print("CPU", own.ru_utime + own.ru_stime)
 """
 
 
-def _child(step: float, out: Path, profile: str) -> tuple[float, float]:
+def _child(step: float, out: Path, profile: str) -> float:
+    from harness.report.background_plots import wait_for_figures
+
+    wait_for_figures(out, "sim1")
     done = subprocess.run([sys.executable, "-c", _CHILD, profile, *arguments(step, out, True)],
                           check=True, capture_output=True, text=True, cwd=ROOT)
-    parent, child = next(line for line in done.stdout.splitlines() if line.startswith("CPU")).split()[1:]
-    return float(parent), float(child)
+    return float(next(line for line in done.stdout.splitlines() if line.startswith("CPU")).split()[1])
 
 
-def cpu(step: float, out: Path) -> tuple[float, float]:
-    """CPU times [s] of the parent and of the plotting child (user + system)."""
+def cpu(step: float, out: Path) -> float:
+    """CPU time [s] of the command's process (user + system)."""
     return _child(step, out, "")
 
 
@@ -108,13 +117,16 @@ def main() -> None:
     stop = 20.0  # Sim 1's horizon
     with tempfile.TemporaryDirectory(prefix="omnimav-profile-") as tmp:
         out = Path(tmp)
-        with_plots, without = wall(args.step, out, True, args.repeat), wall(args.step, out, False, args.repeat)
+        print(f"load average {os.getloadavg()[0]:.2f}")
+        (with_plots, figures), (without, _) = wall(args.step, out, True, args.repeat), wall(args.step, out, False,
+                                                                                           args.repeat)
         print(f"whole 'omnimav simulate sim1 --step {args.step:g}' process (best of {args.repeat}): "
               f"{with_plots:.2f} s, real-time factor {stop / with_plots:.1f} (target >= 25); "
-              f"--no-plots {without:.2f} s, real-time factor {stop / without:.1f}")
-        (parent, child), found = cpu(args.step, out), phases(args.step, out)
+              f"--no-plots {without:.2f} s, real-time factor {stop / without:.1f}; the figures ready at most "
+              f"{figures:.2f} s after the command's exit (load average {os.getloadavg()[0]:.2f})")
+        parent, found = cpu(args.step, out), phases(args.step, out)
         print(f"CPU time (user + system; other processes on the cores disturb it less than the wall time): "
-              f"the parent {parent:.2f} s, the plotting child {child:.2f} s; the parent's phases (cProfile):")
+              f"{parent:.2f} s; its phases (cProfile):")
         for label, seconds in found.items():
             print(f"  {label:58s} {seconds:6.3f} s")
         print("slowest top-level imports (-X importtime, cumulative):")
