@@ -167,6 +167,13 @@ def test_ranges_bisection_finds_a_verified_boundary(client, tmp_path):
     assert len(list(JsonLines(tmp_path / "p.jsonl"))) == sum(len(b.probes) for p in searches.values() for b in p.values())
 
 
+def test_the_whole_run_threshold_is_calibrated_on_the_cluster(client):
+    """``ranges --criterion whole-run`` first runs the nominal probe for its threshold."""
+    whole = ranges.calibrate(client, dataclasses.replace(CONFIG, criterion="whole-run"))
+    assert whole.pos_threshold == (1.0 + core.WHOLE_RUN_MARGIN) * core.simulate(CONFIG)["e_pos"]
+    assert ranges.calibrate(client, CONFIG) is CONFIG
+
+
 def test_bisection_alone():
     boundary = 0.3737
     b = Bisection("x", 0.0, 9.0, 1e-3)

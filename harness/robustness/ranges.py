@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import csv
 from collections.abc import Callable, Iterable, Mapping
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -57,7 +58,8 @@ def calibrate(client, config: core.StudyConfig) -> core.StudyConfig:
     itself under the final-lap criterion."""
     if config.criterion != "whole-run":
         return config
-    return core.whole_run_threshold(config, client.submit(core.simulate, config, pure=False).result())
+    nominal = replace(config, criterion="final-lap")  # its metrics; it cannot be judged without the threshold
+    return core.whole_run_threshold(config, client.submit(core.simulate, nominal, pure=False).result())
 
 
 def run_ranges(client, config: core.StudyConfig, parameters: Iterable[str] = PERTURBABLE,
