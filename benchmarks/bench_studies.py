@@ -29,6 +29,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import shutil
 import subprocess
 import sys
@@ -59,12 +60,20 @@ def _warm(client, config: core.StudyConfig, workers: int) -> None:
             raise RuntimeError(f"warm-up probe failed: {error}")
 
 
+def cpu_seconds() -> float:
+    """CPU time (user + system) of this process so far [s] (run on the workers too)."""
+    usage = resource.getrusage(resource.RUSAGE_SELF)
+    return usage.ru_utime + usage.ru_stime
+
+
 def throughput(workers: int, batch: int, config: core.StudyConfig, seed: int = 11) -> dict:
-    """Probes per second of ``batch`` samples on a fresh LocalCluster of ``workers`` processes."""
+    """Probes per second of ``batch`` samples on a fresh LocalCluster of ``workers`` processes, and
+    the CPU time the workers and this process (client and scheduler) spent per probe."""
     with open_client(workers=workers, ssp=config.ssp) as client:
         client.wait_for_workers(workers, timeout=120)
         _warm(client, config, workers)
         runner = TaskRunner(client, progress=False)
+        before, own = client.run(cpu_seconds), cpu_seconds()
         start = time.perf_counter()
         size = montecarlo.batch_size(batch, workers)  # as the study batches them
         for first in range(0, batch, size):
@@ -78,8 +87,10 @@ def throughput(workers: int, batch: int, config: core.StudyConfig, seed: int = 1
                 if value is not None:
                     pids.add(value["pid"])
         wall = time.perf_counter() - start
+        own, after = cpu_seconds() - own, client.run(cpu_seconds)
+    worker_cpu = sum(after[w] - before[w] for w in after)
     return {"workers": workers, "batch": batch, "wall": wall, "throughput": batch / wall, "processes": len(pids),
-            "errors": errors}
+            "errors": errors, "worker_cpu_per_probe": worker_cpu / batch, "client_cpu_per_probe": own / batch}
 
 
 def fmu_floor(config: core.StudyConfig) -> tuple[dict[str, float], float]:
@@ -160,12 +171,17 @@ def main(argv: list[str] | None = None) -> int:
             runs[workers].append(r)
             print(f"  {r['workers']} worker(s): {r['batch']} samples in {r['wall']:.2f} s = {r['throughput']:.2f} "
                   f"samples/s, {r['throughput'] / workers:.2f} per worker, {r['wall'] / r['batch'] * workers * 1e3:.0f} ms "
-                  f"a probe ({r['processes']} processes; load average {os.getloadavg()[0]:.2f})", flush=True)
+                  f"a probe ({r['processes']} processes; load average {os.getloadavg()[0]:.2f}); CPU a probe: "
+                  f"workers {r['worker_cpu_per_probe'] * 1e3:.1f} ms, client and scheduler "
+                  f"{r['client_cpu_per_probe'] * 1e3:.1f} ms", flush=True)
     one = max(runs[1], key=lambda r: r["throughput"])
     two = max(runs[2], key=lambda r: r["throughput"])
     ratio = two["throughput"] / one["throughput"]
     print(f"  speed-up 2 vs 1 workers (best of {args.repeat} each): {ratio:.2f}x (target >= 1.8x); "
           f"1000 samples at this rate on 2 workers: {1000 / two['throughput']:.0f} s (target <= 25 s)", flush=True)
+    cpu = min(r["worker_cpu_per_probe"] + r["client_cpu_per_probe"] for r in runs[2])
+    print(f"  CPU a probe on 2 workers, all processes (least of {args.repeat}): {cpu * 1e3:.1f} ms: 1000 samples need "
+          f"{1000 * cpu / 2:.1f} s of two idle cores besides start-up and the worst cases' replay", flush=True)
     report = {"config": config.to_dict(), "throughput": runs[1] + runs[2], "ratio": ratio}
     if args.command_samples:
         report["command"] = whole
