@@ -133,15 +133,16 @@ def run(args: argparse.Namespace) -> int:
         print(prepared.describe(), end="\n\n")
     print(f"{scenario.description}\n  {ssp.name}, {args.method}, h = {step:g} s, stop = {stop:g} s")
     result = run_prepared(prepared)
+    result.to_csv(csv_path)
+    summary = format_summary(summarize(result))
     figures: list[Path] = []
-    if not args.no_plots and len(result.time) > 1:
+    if not args.no_plots and len(result.time) > 1:  # forked last: the parent touches little memory after
         from ..report.background_plots import draw_detached, figure_files
 
         tracking = args.scenario in TRACKING
         figures = figure_files(out_dir, args.scenario, tracking)
         drawer = draw_detached(result, out_dir, args.scenario, tracking, title=args.scenario)
-    result.to_csv(csv_path)  # while the figures are drawn
-    print(format_summary(summarize(result)))
+    print(summary)
     print(f"  results: {csv_path}")
     if figures:
         print(f"  figures, drawn by process {drawer} in the background (ready in a few seconds):"

@@ -3,7 +3,8 @@
 Importing matplotlib and drawing three or four PNGs costs more than the rest of ``omnimav
 simulate`` together (about twice a 20 s Sim 1 at h = 1 ms with the native FMUs). Once the run has
 ended, :func:`draw_detached` forks a process (the result reaches it copy-on-write, nothing is
-sent) that leaves the command's session, draws the figures into a temporary folder beside them
+sent) that leaves the command's session and, at the lowest priority (the command's own work goes
+first when the cores are busy), draws the figures into a temporary folder beside them
 and renames each into place when it is complete: a figure file is never seen half-written. The
 command writes its CSV and prints its summary meanwhile and exits; the figures follow a second or
 two later.
@@ -129,6 +130,7 @@ def _detached_child(result: Result, out_dir: Path, stem: str, tracking: bool, ti
         devnull = os.open(os.devnull, os.O_RDWR)
         for std in (0, 1, 2):  # a caller that reads the command's output is not kept waiting for it
             os.dup2(devnull, std)
+        os.nice(19)  # on a busy machine the command (its CSV, its exit) goes first
         _draw(result, out_dir, stem, tracking, title)
         code = 0
     except BaseException:  # noqa: BLE001 - reported in the error file
