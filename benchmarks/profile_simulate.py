@@ -115,6 +115,9 @@ def main() -> None:
     parser.add_argument("--top", type=int, default=8, help="slowest imports shown")
     args = parser.parse_args()
     stop = 20.0  # Sim 1's horizon
+    # the bytecode a first run leaves (unless PYTHONDONTWRITEBYTECODE is set: then every run compiles the
+    # project's modules again, about 0.15 s)
+    subprocess.run([sys.executable, "-m", "compileall", "-q", "harness", "omnimav_fmu"], check=True, cwd=ROOT)
     with tempfile.TemporaryDirectory(prefix="omnimav-profile-") as tmp:
         out = Path(tmp)
         print(f"load average {os.getloadavg()[0]:.2f}")
