@@ -6,13 +6,14 @@ import math
 import re
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import matplotlib.image
 import pytest
 
 from harness.cosim.results import read_csv
-from harness.report.background_plots import draw_detached, error_file, figure_files, wait_for_figures
+from harness.report.background_plots import draw_detached, error_file, figure_files, run_figures, wait_for_figures
 
 ROOT = Path(__file__).resolve().parents[1]
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
@@ -104,7 +105,7 @@ def test_figures_are_locked_until_drawn_and_appear_whole(sim1, tmp_path: Path) -
     import fcntl
 
     result = read_csv(sim1[1] / "sim1.csv")
-    pid = draw_detached(result, tmp_path, "again", tracking=True, title="again")
+    pid = draw_detached(run_figures(result, "again", tracking=True, title="again"), tmp_path, "again")
     assert isinstance(pid, int)
     with (tmp_path / ".again.figures.lock").open() as lock:
         with pytest.raises(BlockingIOError):
@@ -116,6 +117,26 @@ def test_figures_are_locked_until_drawn_and_appear_whole(sim1, tmp_path: Path) -
     for path in figure_files(tmp_path, "again", True):
         assert_png(path)
     wait_for_figures(tmp_path / "nothing-drawn-here", "again")  # returns at once
+
+
+def test_the_drawing_holds_none_of_the_commands_locks(tmp_path: Path) -> None:
+    """A study's folder lock (omnimav robustness montecarlo draws Fig. 4 detached) goes with the study."""
+    from harness.robustness.lock import study_lock
+
+    with study_lock(tmp_path):
+        draw_detached(lambda folder: (time.sleep(1.0), [])[1], tmp_path, "slow")
+    with study_lock(tmp_path):  # free although the drawing still runs
+        pass
+    wait_for_figures(tmp_path, "slow")
+
+
+def test_a_failed_drawing_leaves_its_traceback(tmp_path: Path) -> None:
+    def fails(folder: Path) -> list[Path]:
+        raise ValueError("no data to draw")
+
+    draw_detached(fails, tmp_path, "broken")
+    wait_for_figures(tmp_path, "broken")
+    assert "ValueError: no data to draw" in error_file(tmp_path, "broken").read_text()
 
 
 def test_set_changes_the_run(tmp_path: Path) -> None:

@@ -36,6 +36,9 @@ from ..robustness import core
 
 DEFAULT_OUT = Path("results") / "robustness"
 
+#: The Monte Carlo study's Fig. 4 (drawn by a detached process: harness.report.background_plots).
+FIG4 = "fig4_worst.png"
+
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
     """Register ``robustness`` (with :func:`run` as its ``func``)."""
@@ -191,8 +194,13 @@ def _montecarlo(args, config, client) -> int:
         if not worst_diff <= 1e-9:
             print("omnimav robustness: the re-simulated worst cases differ from the saved ones", file=sys.stderr)
             code = 1
-        fig = montecarlo.plot_worst(replays, result, args.out / "fig4_worst.png")
-        print(f"  figure: {fig}")
+        from ..report.background_plots import draw_detached
+
+        fig = args.out / FIG4
+        drawer = draw_detached(lambda folder: [montecarlo.plot_worst(replays, result, folder / fig.name)], args.out,
+                               fig.stem)
+        where = f" (drawn by process {drawer} in the background, ready in a few seconds)" if drawer else ""
+        print(f"  figure: {fig}{where}")
     print(f"  table: {csv_path}, {md_path}\n  samples: {result.samples_file}")
     return code
 

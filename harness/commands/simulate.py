@@ -137,11 +137,12 @@ def run(args: argparse.Namespace) -> int:
     summary = format_summary(summarize(result))
     figures: list[Path] = []
     if not args.no_plots and len(result.time) > 1:  # forked last: the parent touches little memory after
-        from ..report.background_plots import draw_detached, figure_files
+        from ..report.background_plots import draw_detached, figure_files, run_figures
 
         tracking = args.scenario in TRACKING
         figures = figure_files(out_dir, args.scenario, tracking)
-        drawer = draw_detached(result, out_dir, args.scenario, tracking, title=args.scenario)
+        drawer = draw_detached(run_figures(result, args.scenario, tracking, title=args.scenario), out_dir,
+                               args.scenario)
     print(summary)
     print(f"  results: {csv_path}")
     if figures:

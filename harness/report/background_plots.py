@@ -1,4 +1,4 @@
-"""Draw a run's figures in a detached process: the command that ran it does not wait for them.
+"""Draw figures in a detached process: the command that made their data does not wait for them.
 
 Importing matplotlib and drawing three or four PNGs costs more than the rest of ``omnimav
 simulate`` together (about twice a 20 s Sim 1 at h = 1 ms with the native FMUs). Once the run has
@@ -15,7 +15,8 @@ same folder takes that lock before it starts its own drawing (so an earlier run'
 overwrite a later run's), and :func:`wait_for_figures` returns once they are done (tests, scripts
 that read the PNGs). A drawing that fails leaves its traceback in ``OUT/STEM_figures.error``
 (removed by the next drawing that succeeds). Where ``fork`` is not available, the figures are
-drawn in the process before :func:`draw_detached` returns.
+drawn in the process before :func:`draw_detached` returns. ``omnimav robustness montecarlo``
+draws its Fig. 4 the same way (stem ``fig4_worst``).
 """
 from __future__ import annotations
 
@@ -23,22 +24,16 @@ import os
 import sys
 import tempfile
 import traceback
+from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
+
+from .figure_files import figure_files
 
 if TYPE_CHECKING:
     from ..cosim.results import Result
 
-#: The figures of every run, ``STEM_KIND.png``; a tracking scenario also gets ``STEM_path.png``.
-KINDS = ("pose", "velocities", "inputs")
-TRACKING_KINDS = ("path",)
-
-
-def figure_files(out_dir: str | Path, stem: str, tracking: bool) -> list[Path]:
-    """The PNG files :func:`harness.report.plots.plot_all` writes for a run."""
-    kinds = KINDS + (TRACKING_KINDS if tracking else ())
-    return [Path(out_dir) / f"{stem}_{kind}.png" for kind in kinds]
-
+__all__ = ["draw_detached", "error_file", "figure_files", "run_figures", "wait_for_figures"]
 
 def error_file(out_dir: str | Path, stem: str) -> Path:
     """Where a failed drawing leaves its traceback."""
@@ -63,21 +58,31 @@ def wait_for_figures(out_dir: str | Path, stem: str) -> None:
         os.close(fd)
 
 
-def _draw(result: Result, out_dir: Path, stem: str, tracking: bool, title: str) -> list[Path]:
-    """Draw into a temporary folder in ``out_dir``, then move each complete file into place."""
-    from . import plots
+def run_figures(result: Result, stem: str, tracking: bool, title: str = "") -> Callable[[Path], list[Path]]:
+    """The drawing of a run's figures (:func:`harness.report.plots.plot_all`) for :func:`draw_detached`;
+    matplotlib is imported when it draws."""
+    def draw(folder: Path) -> list[Path]:
+        from . import plots
 
+        return plots.plot_all(result, folder, stem, tracking, title=title)
+
+    return draw
+
+
+def _draw(draw: Callable[[Path], list[Path]], out_dir: Path, stem: str) -> list[Path]:
+    """Draw into a temporary folder in ``out_dir``, then move each complete file into place."""
     placed = []
     with tempfile.TemporaryDirectory(dir=out_dir, prefix=f".{stem}.figures-") as tmp:
-        for drawn in plots.plot_all(result, Path(tmp), stem, tracking, title=title):
+        for drawn in draw(Path(tmp)):
             placed.append(out_dir / drawn.name)
             os.replace(drawn, placed[-1])
     error_file(out_dir, stem).unlink(missing_ok=True)
     return placed
 
 
-def draw_detached(result: Result, out_dir: str | Path, stem: str, tracking: bool, title: str = "") -> int | None:
-    """Start drawing :func:`figure_files` of ``result`` into ``out_dir`` in a detached process.
+def draw_detached(draw: Callable[[Path], list[Path]], out_dir: str | Path, stem: str) -> int | None:
+    """Start ``draw(folder)`` in a detached process; every file it writes into ``folder`` and returns
+    is moved into ``out_dir`` when it is complete (e.g. :func:`run_figures`).
 
     Waits first for a drawing of the same ``stem`` into ``out_dir`` that is still going on.
 
@@ -89,7 +94,7 @@ def draw_detached(result: Result, out_dir: str | Path, stem: str, tracking: bool
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     if not hasattr(os, "fork"):  # pragma: no cover - not POSIX
-        _draw(result, out_dir, stem, tracking, title)
+        _draw(draw, out_dir, stem)
         return None
     import fcntl
 
@@ -107,7 +112,7 @@ def draw_detached(result: Result, out_dir: str | Path, stem: str, tracking: bool
             drawer = os.fork()
             if drawer == 0:
                 os.close(write)
-                _detached_child(result, out_dir, stem, tracking, title)
+                _detached_child(draw, out_dir, stem, keep=fd)
             os.write(write, str(drawer).encode())
         except BaseException:  # noqa: BLE001 - the parent reads no pid and reports it
             code = 1
@@ -123,15 +128,19 @@ def draw_detached(result: Result, out_dir: str | Path, stem: str, tracking: bool
     return int(pid)
 
 
-def _detached_child(result: Result, out_dir: Path, stem: str, tracking: bool, title: str) -> None:
-    """The drawing process: no terminal, draw, record a failure, end without Python's exit handlers."""
+def _detached_child(draw: Callable[[Path], list[Path]], out_dir: Path, stem: str, keep: int) -> None:
+    """The drawing process: no terminal and no file of the command's but its lock ``keep``, draw,
+    record a failure, end without Python's exit handlers."""
     code = 1
     try:
         devnull = os.open(os.devnull, os.O_RDWR)
         for std in (0, 1, 2):  # a caller that reads the command's output is not kept waiting for it
             os.dup2(devnull, std)
+        # nor are the command's other locks (a study's folder lock) and sockets held on by this process
+        os.closerange(3, keep)
+        os.closerange(keep + 1, os.sysconf("SC_OPEN_MAX"))
         os.nice(19)  # on a busy machine the command (its CSV, its exit) goes first
-        _draw(result, out_dir, stem, tracking, title)
+        _draw(draw, out_dir, stem)
         code = 0
     except BaseException:  # noqa: BLE001 - reported in the error file
         try:

@@ -10,7 +10,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 from ..cosim.results import PLOT_ROWS, Result  # noqa: E402
-from .background_plots import figure_files  # noqa: E402
+from .figure_files import figure_files  # noqa: E402
 
 
 def _columns(result: Result, component: str, names: list[str]) -> list[str]:
