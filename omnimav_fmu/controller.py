@@ -42,6 +42,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from .config import SCALAR_PARAMETERS
+from .kernels.c_header import has_control_law
+from .kernels.models import CompiledLaw
+from .limits import SINGULAR_RCOND
 from .extension import (
     advance_compensator,
     check_extendable,
@@ -58,13 +61,6 @@ from .vehicle import ArrayLike, Vehicle
 #: settles (1e-4) well inside its 20 s. The gains they give equal python-control's ``place`` on
 #: the 4-integrator chain (:func:`design_gains`, checked by the tests).
 DEFAULT_POLES: tuple[float, float, float, float] = (-1.0, -1.5, -2.0, -2.5)
-
-#: Below this reciprocal condition number (1-norm, D with its columns scaled by their norms at the
-#: nominal hover, see :func:`conditioning`) the controller reports a singular configuration
-#: (cos(theta_1) -> 0 or u_Ns -> 0) and falls back to a bounded regularised least-squares law
-#: (:func:`regularised_solve`). Measured at equilibria: 0.18 at phi = 0, 0.040 at 60 deg, 1.0e-3
-#: at 89 deg; at phi = 17 deg with u_Ns = 0.1 N it is 1.8e-3.
-SINGULAR_RCOND = 1e-3
 
 
 #: Default integral pole [1/s] (integral action, beyond the paper): real, slower than every default
@@ -174,6 +170,10 @@ class ControllerOutput:
 class FeedbackLinearizingController:
     """The paper's dynamic feedback linearising controller for Type 2, N = 2.
 
+    Where the vehicle's kernels are compiled, the law runs in C (``kernels/c/law.c``, the code the
+    FMUs run); the methods below are then the reference it is tested against. Singular below
+    :data:`~omnimav_fmu.limits.SINGULAR_RCOND`.
+
     Parameters
     ----------
     params
@@ -184,10 +184,13 @@ class FeedbackLinearizingController:
     integral_pole
         None: the paper's law. A real number < 0 [1/s]: integral action (module docstring), the
         fifth pole of each error's chain (e.g. :data:`DEFAULT_INTEGRAL_POLE`).
+    law_in_c
+        False: this class's Python law even where the kernels are compiled (over the compiled
+        dynamics; the tests' oracle for the C law).
     """
 
     def __init__(self, params: VehicleParams | None = None, poles: Sequence[complex] | None = None,
-                 integral_pole: float | None = None) -> None:
+                 integral_pole: float | None = None, *, law_in_c: bool = True) -> None:
         self.vehicle = Vehicle(params)
         check_extendable(self.vehicle)
         #: Column norms of D at the nominal hover: the fixed scaling of :func:`conditioning`.
@@ -202,6 +205,12 @@ class FeedbackLinearizingController:
             if not (isinstance(integral_pole, (int, float)) and integral_pole < 0):
                 raise ValueError(f"integral_pole must be a real number < 0 (a stable integral mode), got {integral_pole!r}")
             self.law_gains = gains_from_poles((*self.poles, integral_pole), order=5)
+        compiled = self.vehicle.compiled
+        #: The law in C (None: this class's Python is the law).
+        self.compiled: CompiledLaw | None = None
+        if law_in_c and compiled is not None and has_control_law(self.vehicle.config):
+            self.compiled = CompiledLaw.from_gains(compiled.library, self.params.vector(), self.gains, self.law_gains,
+                                                   self.integral_action)
 
     @property
     def integral_action(self) -> bool:
@@ -249,6 +258,8 @@ class FeedbackLinearizingController:
         ref
             Reference pose and derivatives at the start, shape (3, 5).
         """
+        if self.compiled is not None:
+            return self.compiled.consistent_state(x, ref)
         x = np.asarray(x, dtype=float)
         z = np.zeros(4)
         for order, pair in ((2, (0, 1)), (3, (2, 3))):
@@ -283,6 +294,8 @@ class FeedbackLinearizingController:
             With integral action: the integrator state sigma (3 numbers, the integrals of the pose
             errors); ignored without.
         """
+        if self.compiled is not None:
+            return self._compiled_evaluate(x, z, ref, previous, integral)
         x = np.asarray(x, dtype=float)
         z = np.asarray(z, dtype=float)
         drift, D = self.extended_coefficients(x, z)
@@ -301,6 +314,16 @@ class FeedbackLinearizingController:
             reason = crossing(previous, side)
         return ControllerOutput(u, w, drift[:3].copy(), condition, bool(reason), reason, side, errors)
 
+    def _compiled_evaluate(self, x: ArrayLike, z: ArrayLike, ref: np.ndarray, previous: tuple[float, float, float] | None,
+                           integral: ArrayLike | None) -> ControllerOutput:
+        """:meth:`evaluate` by the C law."""
+        law = self.compiled
+        if law.evaluate(x, z, ref, previous, integral if self.integral_pole is not None else None):
+            raise FloatingPointError(law.out.message.decode())
+        v, out = law.views, law.out
+        return ControllerOutput(v["u"].copy(), v["w"].copy(), v["derivatives"].copy(), out.condition,
+                                bool(out.singular), out.message.decode(), tuple(v["side"].tolist()), v["errors"].copy())
+
     def consistent_integral(self, x: ArrayLike, z: ArrayLike, ref: np.ndarray) -> np.ndarray:
         """Integrator state for a bumpless start: sigma = -(e''' + k_3 e'' + k_2 e' + k_1 e) / k_0.
 
@@ -313,6 +336,8 @@ class FeedbackLinearizingController:
         x, z, ref
             Plant state, compensator state and reference at the start (as :meth:`evaluate`).
         """
+        if self.compiled is not None:
+            return self.compiled.consistent_integral(x, z, ref)
         errors = self.evaluate(x, z, ref, integral=np.zeros(3)).errors
         k = self.gains
         return -(errors[:, 3] + k[3] * errors[:, 2] + k[2] * errors[:, 1] + k[1] * errors[:, 0]) / k[0]

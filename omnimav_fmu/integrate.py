@@ -10,10 +10,8 @@ import math
 
 import numpy as np
 
+from .limits import MAX_SUBSTEPS, SUBSTEP_TOLERANCE
 from .vehicle import ArrayLike, Vehicle
-
-#: Most RK4 sub-steps one step may take (a tiny max_step would otherwise hang a doStep).
-MAX_SUBSTEPS = 1_000_000
 
 
 def substeps(h: float, max_step: float) -> int:
@@ -22,7 +20,7 @@ def substeps(h: float, max_step: float) -> int:
         raise ValueError(f"communication step h must be finite and > 0, got {h!r}")
     if not (math.isfinite(max_step) and max_step > 0):
         raise ValueError(f"max_step must be finite and > 0, got {max_step!r}")
-    n = max(1, math.ceil(h / max_step - 1e-9))
+    n = max(1, math.ceil(h / max_step - SUBSTEP_TOLERANCE))
     if n > MAX_SUBSTEPS:
         raise ValueError(f"a step h = {h!r} s with max_step = {max_step!r} s needs {n} RK4 sub-steps; "
                          f"at most {MAX_SUBSTEPS} are allowed (raise max_step or shorten the step)")

@@ -123,7 +123,8 @@ FMUS: tuple[FmuSpec, ...] = (
             (("OPTION", 1),), (ModelConfig(2, 2, 1),),
             "Dynamic feedback-linearising pose controller for the Type 2, N = 2, option 1 (servo) plant "
             "(outputs f[1], u_Ns, tau_a)"),
-    FmuSpec("OmniMavReference", "omnimav_fmu_reference", "reference", "ReferenceSlave", (), (),
+    # the reference's C is in every configuration's kernels: it carries the nominal one's
+    FmuSpec("OmniMavReference", "omnimav_fmu_reference", "reference", "ReferenceSlave", (), (ModelConfig(),),
             "Pose reference (set-point, circle, circle with sinusoidal attitude) with derivatives up to order 4"),
 )
 

@@ -14,16 +14,11 @@
 
 #include "common.h"
 
-/* A logged message: at most MESSAGE_SIZE bytes; the instance name in its prefix is cut after
- * NAME_LIMIT characters (marked "..."), so that the text of the message is never lost
- * (runtime.NAME_LIMIT for the PythonFMU set). */
-#define MESSAGE_SIZE 2048
-#define NAME_LIMIT 128
-
-/* Two communication points are the same time when they differ by at most this, relative to
- * max(1 s, |time|): a host's t_0 + k h and this FMU's t_{k-1} + h agree to a few ulps
- * (runtime.TIME_TOLERANCE for the PythonFMU set; fmu_src/README.md, Errors). */
-#define SLAVE_TIME_TOLERANCE 1e-9
+/* A logged message: at most LOG_SIZE bytes; the instance name in its prefix is cut after
+ * NAME_LIMIT characters (marked "..."), so that the text of the message is never lost.
+ * NAME_LIMIT and SLAVE_TIME_TOLERANCE (two communication points are the same time when they
+ * differ by at most this, relative to max(1 s, |time|)) are runtime.py's, in model_table.h. */
+#define LOG_SIZE 2048
 
 /* Serialized FMU state: this header, then SlaveCore, then the model data. */
 typedef struct {
@@ -40,7 +35,7 @@ void slave_log(Slave *s, SlaveStatus status, const char *format, ...)
 {
     if (status > s->call_status) s->call_status = status;
     if (status == STATUS_OK && !s->logging_on) return;
-    char text[MESSAGE_SIZE], escaped[MESSAGE_SIZE];
+    char text[LOG_SIZE], escaped[LOG_SIZE];
     int cut = strlen(s->instance_name) > NAME_LIMIT;
     int n = snprintf(text, sizeof text, "%s '%.*s%s': ", MODEL_NAME, NAME_LIMIT, s->instance_name, cut ? "..." : "");
     if (n < 0 || (size_t)n >= sizeof text) n = 0; /* cannot happen: MODEL_NAME and NAME_LIMIT are short */

@@ -1,4 +1,6 @@
-"""Controller slave: the library's dynamic feedback-linearising controller (Type 2, N = 2).
+"""Controller slave: an adapter over the library's sampled controller (Type 2, N = 2;
+:func:`omnimav_fmu.sampled.sampled_controller`: the C of the compiled kernels, the native
+controller's code, or the library's Python where none is compiled).
 
 Exchange semantics (fmu_src/README.md): at ``doStep(t, h)`` the controller uses its inputs as
 set (plant state and reference at t), computes w = (v_1, v_2, u_Nd | tau_a) and advances its
@@ -21,12 +23,12 @@ import numpy as np
 
 from . import library
 from .library import (
-    DEFAULT_INTEGRAL_POLE, DEFAULT_POLES, DESCRIPTIONS, SCALAR_PARAMETERS, UNITS, FeedbackLinearizingController, ModelConfig,
+    DEFAULT_INTEGRAL_POLE, DEFAULT_POLES, DESCRIPTIONS, SCALAR_PARAMETERS, UNITS, ModelConfig,
     VehicleParams, names,
 )
 from .plant import plant_variables
 from .signals import reference_signals
-from .runtime import ALL_PARAMETERS, TableSlave, Var
+from .runtime import ALL_PARAMETERS, ModelFailure, TableSlave, Var
 
 #: Where D is singular, for the ``singular`` output's description. Option 1's D (the servo's
 #: reaction torque treated like u_Nd's, see omnimav_fmu.controller) is regular where cos(theta_1)
@@ -102,38 +104,26 @@ class ControllerSlave(TableSlave):
         self.state_names = config.state_names()
         self.reference_names = names.reference_names()
         self.output_names = config.input_names()
-        self.controller: FeedbackLinearizingController | None = None
-        self.z: np.ndarray | None = None
-        self.integral: np.ndarray | None = None  # sigma, with integral action once initialised
-        self.cached = None
-        self.was_singular = False  # a warning was logged for the current singular episode
-        self.previous_side: tuple[float, float, float] | None = None  # side of D at the last doStep
+        self.controller = None  # the sampled controller, once initialised
 
-    def _build(self) -> FeedbackLinearizingController:
-        params = library.VehicleParams(2, 2, self.OPTION, **{n: self.values[n] for n in SCALAR_PARAMETERS})
-        poles = [self.values[f"pole[{i}]"] for i in range(1, 5)]
-        for i, pole in enumerate(poles, start=1):
-            if not pole < 0:
-                raise ValueError(f"parameter pole[{i}] must be < 0 (stable error dynamics), got {pole!r}")
-        integral_pole = self.values[names.INTEGRAL_POLE]
-        if not integral_pole < 0:
-            raise ValueError(f"parameter {names.INTEGRAL_POLE} must be < 0 (a stable integral mode), got {integral_pole!r}")
-        return library.FeedbackLinearizingController(params, poles,
-                                                     integral_pole if self.values[names.INTEGRAL_ACTION] else None)
+    def _build(self):
+        """The sampled controller of the parameters as set (ValueError naming an invalid one)."""
+        return library.sampled_controller(self.OPTION, {n: self.values[n] for n in SCALAR_PARAMETERS},
+                                          [self.values[n] for n in names.pole_names()],
+                                          bool(self.values[names.INTEGRAL_ACTION]), self.values[names.INTEGRAL_POLE])
 
     def initialize(self) -> None:
-        """Build the law; start the compensator consistent with the inputs set during
-        initialisation (plant state and reference at the start time): a bumpless start, which
-        is the hover thrusts at an equilibrium (FeedbackLinearizingController.consistent_state)."""
-        self.controller = self._build()
-        self.z = self.controller.consistent_state(self._plant_state(), self._reference())
-        self.integral = (self.controller.consistent_integral(self._plant_state(), self.z, self._reference())
-                         if self.controller.integral_action else None)
-        self.previous_side = None
-        self.cached = None
+        """Build the controller; start it consistent with the inputs set during initialisation (plant
+        state and reference at the start time): a bumpless start, the hover thrusts at an equilibrium."""
+        controller = self._build()
+        error = controller.start(self._plant_state(), self._reference())
+        if error:
+            raise ModelFailure(error)
+        self.controller = controller
 
     def changed(self, name: str) -> None:
-        self.cached = None
+        if self.controller is not None:
+            self.controller.invalidate()
 
     def _plant_state(self) -> np.ndarray:
         return np.array([self.values[n] for n in self.state_names])
@@ -142,62 +132,51 @@ class ControllerSlave(TableSlave):
         return np.array([self.values[n] for n in self.reference_names]).reshape(3, 5)
 
     def evaluation(self):
-        """The control law at the inputs now set and the current z (cached until either changes)."""
-        if self.cached is None:
-            controller = self.controller if self.controller is not None else self._build()
-            z = self.z if self.z is not None else controller.initial_state()
-            integral = self.integral if self.integral is not None else np.zeros(3)
-            self.cached = controller.evaluate(self._plant_state(), z, self._reference(), self.previous_side, integral)
-            if self.cached.singular and not self.was_singular:
-                # logged when first computed, so a master that reads `singular` can quote it
-                self.warning(f"singular configuration at t = {self.time!r} s: {self.cached.message}")
-                self.was_singular = True
-        return self.cached
+        """The law's output at the inputs now set and the current z (evaluated once per change;
+        before initialisation, of a provisional controller of the parameters as set)."""
+        controller = self.controller if self.controller is not None else self._build()
+        warning, error = controller.evaluate(self._plant_state(), self._reference(), self.time)
+        if warning:
+            # logged when first computed, so a master that reads `singular` can quote it
+            self.warning(warning)
+        if error:
+            raise ModelFailure(error)
+        return controller.out
 
     def output(self, name: str) -> Any:
         return self.output_reader(name)()
 
     def output_reader(self, name: str) -> Callable[[], Any]:
-        outputs = ModelConfig(2, 2, self.OPTION).input_names()
-        if name in outputs[:2]:
-            index = outputs.index(name)
-            return lambda: (self.z if self.z is not None else self._build().initial_state())[index]
+        if name in self.output_names[:2]:
+            index = self.output_names.index(name)
+            return lambda: float((self.controller if self.controller is not None else self._build()).z[index])
         if name == "condition":
-            return lambda: self.evaluation().condition
+            return lambda: float(self.evaluation().condition)
         if name == "singular":
-            return lambda: self.evaluation().singular
-        return lambda: self.evaluation().u[2]
+            return lambda: bool(self.evaluation().singular)
+        return lambda: float(self.evaluation().u[2])
 
     def step(self, t: float, h: float) -> bool:
-        out = self.evaluation()
-        self.was_singular = out.singular
-        self.previous_side = out.side
-        if not np.all(np.isfinite(out.w)):
-            self.error(f"control law gave non-finite w = {out.w.tolist()} at t = {t!r} s")
+        warning, error = self.controller.step(self._plant_state(), self._reference(), t, h)
+        if warning:
+            self.warning(warning)
+        if error:
+            self.error(error)
             return False
-        self.z = self.controller.advance(self.z, out.w, h)
-        if self.integral is not None:
-            self.integral = self.controller.advance_integral(self.integral, out, h)
-        self.cached = None
         return True
 
     def internal_state(self) -> dict[str, Any]:
-        return {"z": None if self.z is None else [float(v) for v in self.z],
-                "integral": None if self.integral is None else [float(v) for v in self.integral],
-                "was_singular": self.was_singular,
-                "previous_side": None if self.previous_side is None else list(self.previous_side)}
+        return {"z": None} if self.controller is None else self.controller.snapshot()
 
     def restore_internal_state(self, state: dict[str, Any]) -> None:
-        if self.initialized and self.controller is None:
+        if state["z"] is None:
+            self.controller = None
+            return
+        for key, size in (("z", 4), ("integral", 3)):
+            values = np.array(state[key], dtype=float)
+            if values.shape != (size,) or not np.all(np.isfinite(values)):
+                raise ValueError(f"the {'compensator state z' if key == 'z' else 'integrator state'} in the FMU state "
+                                 f"is {state[key]!r}, not {size} finite numbers")
+        if self.controller is None:
             self.controller = self._build()
-        z = None if state["z"] is None else np.array(state["z"], dtype=float)
-        if z is not None and (z.shape != (4,) or not np.all(np.isfinite(z))):
-            raise ValueError(f"the compensator state z in the FMU state is {state['z']!r}, not 4 finite numbers")
-        integral = None if state["integral"] is None else np.array(state["integral"], dtype=float)
-        if integral is not None and (integral.shape != (3,) or not np.all(np.isfinite(integral))):
-            raise ValueError(f"the integrator state in the FMU state is {state['integral']!r}, not 3 finite numbers")
-        self.z, self.integral = z, integral
-        self.was_singular = bool(state["was_singular"])
-        side = state.get("previous_side")
-        self.previous_side = None if side is None else tuple(float(v) for v in side)
-        self.cached = None
+        self.controller.restore(state)

@@ -14,14 +14,15 @@ from pathlib import Path
 from omnimav_fmu import ModelConfig, Vehicle, VehicleParams, names
 from omnimav_fmu import config as _config
 from omnimav_fmu.config import SCALAR_PARAMETERS
-from omnimav_fmu.controller import DEFAULT_INTEGRAL_POLE, DEFAULT_POLES, FeedbackLinearizingController
-from omnimav_fmu.integrate import advance
+from omnimav_fmu.controller import DEFAULT_INTEGRAL_POLE, DEFAULT_POLES
 from omnimav_fmu.params import DESCRIPTIONS, UNITS
 from omnimav_fmu.reference import Reference
+from omnimav_fmu.sampled import sampled_controller, sampled_plant, sampled_reference
 
 __all__ = [
-    "DEFAULT_INTEGRAL_POLE", "DEFAULT_POLES", "DESCRIPTIONS", "FeedbackLinearizingController", "ModelConfig", "Reference",
-    "SCALAR_PARAMETERS", "UNITS", "Vehicle", "VehicleParams", "advance", "names", "refresh",
+    "DEFAULT_INTEGRAL_POLE", "DEFAULT_POLES", "DESCRIPTIONS", "ModelConfig", "Reference",
+    "SCALAR_PARAMETERS", "UNITS", "Vehicle", "VehicleParams", "names", "refresh", "sampled_controller", "sampled_plant",
+    "sampled_reference",
 ]
 
 
@@ -33,9 +34,9 @@ def refresh(resources: str | None) -> None:
     ``sys.modules``; the library reads its kernel files from its own directory, so it must then
     be imported again from the live copy.
     """
-    global ModelConfig, Vehicle, VehicleParams, SCALAR_PARAMETERS, DEFAULT_POLES, FeedbackLinearizingController
+    global ModelConfig, Vehicle, VehicleParams, SCALAR_PARAMETERS, DEFAULT_POLES
     global DEFAULT_INTEGRAL_POLE
-    global advance, DESCRIPTIONS, UNITS, Reference, _config, names
+    global DESCRIPTIONS, UNITS, Reference, _config, names, sampled_controller, sampled_plant, sampled_reference
     name = _config.__package__
     if Path(_config.__file__).parent.is_dir() or not resources or "." not in name:
         return
@@ -49,9 +50,11 @@ def refresh(resources: str | None) -> None:
     params = importlib.import_module(f"{name}.params")
     ModelConfig, Vehicle, VehicleParams = lib.ModelConfig, lib.Vehicle, lib.VehicleParams
     SCALAR_PARAMETERS = _config.SCALAR_PARAMETERS
-    DEFAULT_POLES, FeedbackLinearizingController = controller.DEFAULT_POLES, controller.FeedbackLinearizingController
+    DEFAULT_POLES = controller.DEFAULT_POLES
     DEFAULT_INTEGRAL_POLE = controller.DEFAULT_INTEGRAL_POLE
-    advance = importlib.import_module(f"{name}.integrate").advance
+    sampled = importlib.import_module(f"{name}.sampled")
+    sampled_controller, sampled_plant, sampled_reference = (sampled.sampled_controller, sampled.sampled_plant,
+                                                            sampled.sampled_reference)
     DESCRIPTIONS, UNITS = params.DESCRIPTIONS, params.UNITS
     Reference = importlib.import_module(f"{name}.reference").Reference
     names = importlib.import_module(f"{name}.names")

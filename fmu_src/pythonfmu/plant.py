@@ -1,13 +1,12 @@
-"""Plant slave: the vehicle of one configuration, advanced by the library's fixed-order RK4.
+"""Plant slave: an adapter over the library's sampled plant (:func:`omnimav_fmu.sampled.sampled_plant`).
 
 Outputs are the state (q, q') and depend on no input. At ``doStep(t, h)`` the inputs as set
 are held over [t, t + h] (negative thrusts clamped at 0, counted in ``clamp_count``) and the
-state is advanced by :func:`omnimav_fmu.integrate.advance` with ``ceil(h / max_step)`` equal
-RK4 sub-steps, the same function the in-process loops call.
+state is advanced with ``ceil(h / max_step)`` equal RK4 sub-steps: the C of the compiled kernels
+(the native plant's code), or the library's Python where none is compiled.
 """
 from __future__ import annotations
 
-import math
 from functools import lru_cache
 from collections.abc import Callable
 from typing import Any, ClassVar
@@ -136,65 +135,44 @@ class PlantSlave(TableSlave):
         config = self.config()
         self.state_names = config.state_names()
         self.input_names = config.input_names()
-        self.thrust_names = self.input_names[: config.n_links]
-        self.vehicle: Vehicle | None = None
-        self.max_step = DEFAULT_MAX_STEP
-        self.x: np.ndarray | None = None
-        self.clamp_count = 0
-        self.clamped: list[str] = []
+        self.plant = None  # the sampled plant, once initialised
 
     def initialize(self) -> None:
-        config = self.config()
-        scalars = {name: self.values[name] for name in SCALAR_PARAMETERS}
-        params = library.VehicleParams(config.vehicle_type, config.n_links, config.option, **scalars)
-        max_step = self.values["max_step"]
-        if not (math.isfinite(max_step) and max_step > 0):
-            raise ValueError(f"parameter max_step must be finite and > 0, got {max_step!r}")
-        self.vehicle = library.Vehicle(params)
-        self.max_step = max_step
-        self.x = np.array([self.values[names.start_parameter(n)] for n in self.state_names])
+        self.plant = library.sampled_plant(self.config(), {name: self.values[name] for name in SCALAR_PARAMETERS},
+                                           self.values["max_step"],
+                                           [self.values[names.start_parameter(n)] for n in self.state_names])
 
     def output(self, name: str) -> Any:
         return self.output_reader(name)()
 
     def output_reader(self, name: str) -> Callable[[], Any]:
         if name == "clamp_count":
-            return lambda: self.clamp_count
-        index, start = self.config().state_names().index(name), names.start_parameter(name)
-        return lambda: self.values[start] if self.x is None else self.x[index]
+            return lambda: 0 if self.plant is None else self.plant.clamp_count
+        index, start = self.state_names.index(name), names.start_parameter(name)
+        return lambda: self.values[start] if self.plant is None else float(self.plant.x[index])
 
     def step(self, t: float, h: float) -> bool:
-        command = [self.values[n] for n in self.input_names]
-        u, count = self.vehicle.clamp_thrusts(command)
-        clamped = [n for n, v in zip(self.thrust_names, command) if v < 0.0]
-        for name in clamped:
-            if name not in self.clamped:
-                self.warning(f"input {name} = {self.values[name]!r} N < 0 at t = {t!r} s: clamped to 0 "
-                             f"(a propeller pushes one way; counted in clamp_count)")
-        self.clamped = clamped
-        self.clamp_count += count
-        d = tuple(self.values[n] for n in names.DISTURBANCES)
-        x = library.advance(self.vehicle, self.x, u, d, h, self.max_step)
-        if not np.all(np.isfinite(x)):
-            bad = [n for n, v in zip(self.state_names, x) if not math.isfinite(v)]
-            self.error(f"state {', '.join(bad)} became non-finite in doStep({t!r}, {h!r}); state kept at t = {t!r}")
+        warnings, error = self.plant.step([self.values[n] for n in self.input_names],
+                                          [self.values[n] for n in names.DISTURBANCES], t, h)
+        for warning in warnings:
+            self.warning(warning)
+        if error:
+            self.error(error)
             return False
-        self.x = x
         return True
 
     def internal_state(self) -> dict[str, Any]:
-        return {
-            "x": None if self.x is None else [float(v) for v in self.x],
-            "clamp_count": self.clamp_count,
-            "clamped": list(self.clamped),
-        }
+        return {"x": None, "clamp_count": 0, "clamped": 0} if self.plant is None else self.plant.snapshot()
 
     def restore_internal_state(self, state: dict[str, Any]) -> None:
-        if self.initialized and self.vehicle is None:  # a state restored into a fresh instance
+        if self.initialized and self.plant is None:  # a state restored into a fresh instance
             self.initialize()
-        x = None if state["x"] is None else np.array(state["x"], dtype=float)
-        if x is not None and (x.shape != (len(self.state_names),) or not np.all(np.isfinite(x))):
+        if state["x"] is None:
+            self.plant = None
+            return
+        x = np.array(state["x"], dtype=float)
+        if x.shape != (len(self.state_names),) or not np.all(np.isfinite(x)):
             raise ValueError(f"the plant state in the FMU state is {state['x']!r}, not {len(self.state_names)} finite numbers")
-        self.x = x
-        self.clamp_count = int(state["clamp_count"])
-        self.clamped = list(state["clamped"])
+        if self.plant is None:
+            self.initialize()
+        self.plant.restore(x, int(state["clamp_count"]), int(state["clamped"]))

@@ -1,4 +1,6 @@
-"""Reference slave: the library's pose reference with derivatives up to order 4.
+"""Reference slave: an adapter over the library's pose reference with derivatives up to order 4
+(:func:`omnimav_fmu.sampled.sampled_reference`: the C of the compiled kernels, the native
+reference's code, or the library's Python where none is compiled).
 
 Outputs depend on time only: after ``doStep(t, h)`` they are the reference at t + h (before the
 first step, at the start time).
@@ -11,7 +13,6 @@ from collections.abc import Callable
 from functools import lru_cache
 from typing import Any
 
-import numpy as np
 
 from .signals import reference_signals
 from . import library
@@ -54,11 +55,11 @@ class ReferenceSlave(TableSlave):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
-        self.reference: Reference | None = None
-        self.cached: tuple[float, np.ndarray] | None = None
+        self.reference = None  # the sampled reference, once initialised
+        self.cached: tuple[float, list[float]] | None = None
 
-    def _build(self) -> Reference:
-        return library.Reference(**{f.name: self.values[f.name] for f in fields(Reference)})
+    def _build(self):
+        return library.sampled_reference(self.values)
 
     def initialize(self) -> None:
         self.reference = self._build()

@@ -119,6 +119,10 @@ class Var:
         return "exact" if self.initial_from is None else "calculated"
 
 
+class ModelFailure(Exception):
+    """A model's failure with its own complete message (logged as it is, without a traceback)."""
+
+
 def is_finite_number(value: Any) -> bool:
     """True for a finite real number."""
     try:
@@ -237,10 +241,12 @@ class TableSlave(Fmi2Slave):
         def read() -> Any:
             try:
                 return reader()
+            except ModelFailure as exc:
+                self.error(f"cannot compute output {name}: {exc}")
             except Exception as exc:  # noqa: BLE001  (reported to the host, never raised into PythonFMU)
                 self.error(f"cannot compute output {name}: {exc!r}\n{traceback.format_exc().rstrip()}")
-                var = self.table[name]
-                return math.nan if var.type == "Real" else var.start
+            var = self.table[name]
+            return math.nan if var.type == "Real" else var.start
 
         return read
 
@@ -296,6 +302,8 @@ class TableSlave(Fmi2Slave):
             self.built_from = self.parameter_values()
         except ValueError as exc:
             self.error(f"invalid parameter: {exc}")
+        except ModelFailure as exc:
+            self.error(str(exc))
         except Exception as exc:  # noqa: BLE001
             self.error(f"initialisation failed: {exc!r}\n{traceback.format_exc().rstrip()}")
 

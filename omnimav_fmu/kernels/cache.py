@@ -23,15 +23,18 @@ from pathlib import Path
 from types import ModuleType
 
 from ..config import ModelConfig
-from .c_source import TEMPLATE, generate_c_source
+from .c_header import C_DIR
+from .c_source import generate_c_source
 from .compiler import compile_library
 from .python_source import generate_source
 from .spec import kernel_expressions
 
 _KERNELS_DIR = Path(__file__).resolve().parent
 BUNDLED_DIR = _KERNELS_DIR.parent / "_kernels"
-_GENERATOR_SOURCES = (_KERNELS_DIR.parent / "config.py", TEMPLATE,
-                      *(_KERNELS_DIR / f"{name}.py" for name in ("derivation", "spec", "python_source", "c_source")))
+_GENERATOR_SOURCES = (*(_KERNELS_DIR.parent / f"{name}.py" for name in ("config", "limits", "names", "params", "reference")),
+                      *(_KERNELS_DIR / f"{name}.py" for name in ("derivation", "spec", "python_source", "c_header",
+                                                                 "c_source")),
+                      *sorted(C_DIR.glob("*.[ch]")))
 
 
 def source_hash() -> str:

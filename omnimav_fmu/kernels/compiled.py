@@ -1,25 +1,36 @@
-"""Compiled kernels: the hot path in C, loaded with ctypes, with the pure-Python path as fallback.
+"""The compiled kernels: the C of a configuration (``c/``, joined by :mod:`.c_source`), loaded with ctypes.
 
-The generated expressions (mass matrix, right-hand side, total time derivatives) are printed
-as C next to the Python kernels (:mod:`.c_source`) and compiled with the system's C compiler
-(``$CC``, default ``cc``, :mod:`.compiler`) into a shared library beside the kernel module.
+The library holds the dynamics and every behaviour of the FMUs' models (the plant step, the
+reference, the control law, the sampled controller, the parameter checks and their messages):
+the one implementation that the library's compiled path, the PythonFMU slaves and the native FMUs
+run. The readable Python of :mod:`omnimav_fmu` is the reference and the fallback: where no C
+compiler or no library is available (or ``OMNIMAV_BACKEND=python`` asks for it) :func:`load_library`
+returns None and the callers use it. The same numbers come out of both paths to round-off, the same
+messages name the same variables and values (the tests compare them).
 
-The same numbers come out of both paths to round-off (the tests compare them). Set
-``OMNIMAV_BACKEND=python`` to use the pure-Python path; where no compiler or no library is
-available the Python path is used silently. The cost to portability: the compiled library is for
-the platform that built it; an FMU carried elsewhere falls back to pure Python.
+The compiled library is for the platform that built it; an FMU carried elsewhere compiles the C
+it carries where a compiler is available, else it falls back to pure Python.
 """
 from __future__ import annotations
 
 import ctypes
+import functools
 import os
 from pathlib import Path
 
 import numpy as np
 
 from ..config import ModelConfig
+from ..limits import KERNEL_FAILURE, MESSAGE_SIZE
+from .c_header import has_control_law, structs
 from .cache import kernel_path
 from .compiler import compile_library, library_path
+
+_D = ctypes.c_double
+_DP = ctypes.POINTER(_D)
+_TEXT = ctypes.c_char_p
+_SIZE = ctypes.c_size_t
+_CTYPES = {"double": _D, "int": ctypes.c_int, "unsigned": ctypes.c_uint, "char": ctypes.c_char}
 
 
 def backend_disabled() -> bool:
@@ -27,12 +38,51 @@ def backend_disabled() -> bool:
     return os.environ.get("OMNIMAV_BACKEND", "").lower() == "python"
 
 
+def c_structs(config: ModelConfig) -> dict[str, type[ctypes.Structure]]:
+    """ctypes mirrors of the structs of :func:`.c_header.structs` (the same description as the C)."""
+    classes: dict[str, type[ctypes.Structure]] = {}
+    for name, members in structs(config).items():
+        layout = []
+        for member in members:
+            base = classes.get(member.ctype) or _CTYPES[member.ctype]
+            layout.append((member.name, base * member.length if member.length > 1 else base))
+        classes[name] = type(name, (ctypes.Structure,), {"_fields_": layout})
+    return classes
 
-_DOUBLE_P = ctypes.POINTER(ctypes.c_double)
+
+def _signatures(config: ModelConfig, s: dict[str, type[ctypes.Structure]]) -> dict[str, tuple[list, object]]:
+    """Argument and return types of the library's functions (kernels.h)."""
+    P = ctypes.POINTER
+    table = {
+        "accelerations": ([_DP] * 6, ctypes.c_int),
+        "rk4_advance": ([_DP, _DP, _DP, _D, ctypes.c_int, _DP, _DP], ctypes.c_int),
+        "derivative_jets": ([_DP] * 7, ctypes.c_int),
+        "plant_setup": ([P(s["PlantModel"]), _DP, _D, _TEXT, _SIZE], ctypes.c_int),
+        "plant_step": ([P(s["PlantModel"]), P(s["PlantState"]), _DP, _DP, _D, _D, _TEXT, _TEXT, _SIZE], ctypes.c_int),
+        "reference_check": ([_DP, _TEXT, _SIZE], ctypes.c_int),
+        "reference_evaluate": ([_DP, _D, _DP], None),
+    }
+    if has_control_law(config):
+        law, out, state = P(s["ControlLaw"]), P(s["LawOutput"]), P(s["ControllerState"])
+        table |= {
+            "extended_coefficients": ([_DP] * 4, ctypes.c_int),
+            "law_build": ([law, _DP, _DP, _DP, ctypes.c_int, _TEXT, _SIZE], ctypes.c_int),
+            "law_setup": ([law, _DP, _DP, ctypes.c_int, _D, _TEXT, _SIZE], ctypes.c_int),
+            "law_consistent_state": ([law, _DP, _DP, _DP], ctypes.c_int),
+            "law_evaluate": ([law, _DP, _DP, _DP, _DP, _DP, out], ctypes.c_int),
+            "law_consistent_integral": ([law, _DP, _DP, _DP, _DP], ctypes.c_int),
+            "law_advance_integral": ([_DP, out, _D, _DP], None),
+            "law_advance": ([_DP, _DP, _D, _DP], None),
+            "controller_reset": ([law, state], None),
+            "controller_start": ([law, state, _DP, _DP, _TEXT, _SIZE], ctypes.c_int),
+            "controller_evaluate": ([law, state, _DP, _DP, _D, _TEXT, _TEXT, _SIZE], ctypes.c_int),
+            "controller_step": ([law, state, _DP, _DP, _D, _D, _TEXT, _TEXT, _SIZE], ctypes.c_int),
+        }
+    return table
 
 
-class CompiledKernels:
-    """ctypes front of one configuration's compiled library, with preallocated buffers.
+class KernelLibrary:
+    """One configuration's loaded library: its functions (typed) and its structs.
 
     Parameters
     ----------
@@ -40,31 +90,85 @@ class CompiledKernels:
         The shared library.
     config
         Its configuration.
+    """
+
+    def __init__(self, path: Path, config: ModelConfig) -> None:
+        self.config = config
+        self.structs = c_structs(config)
+        self.lib = ctypes.CDLL(str(path))
+        for name, (argtypes, restype) in _signatures(config, self.structs).items():
+            function = getattr(self.lib, name)
+            function.argtypes, function.restype = argtypes, restype
+
+
+@functools.lru_cache(maxsize=None)
+def _load(config: ModelConfig, c_path: Path) -> KernelLibrary | None:
+    lib = library_path(c_path)
+    if not lib.is_file():
+        if not c_path.is_file() or not os.access(c_path.parent, os.W_OK):
+            return None
+        lib = compile_library(c_path)
+        if lib is None:
+            return None
+    try:
+        return KernelLibrary(lib, config)
+    except OSError:
+        return None
+
+
+def load_library(config: ModelConfig) -> KernelLibrary | None:
+    """The compiled library of ``config``, or None (the pure-Python path).
+
+    Compiles the C source beside the Python kernels if its library is missing.
+    """
+    if backend_disabled():
+        return None
+    return _load(config, kernel_path(config).with_suffix(".c"))
+
+
+def doubles(values, n: int | None = None) -> ctypes.Array:
+    """A C array of doubles holding ``values`` (flattened), for calls that are not hot."""
+    flat = np.asarray(values, dtype=float).ravel()
+    return (_D * (len(flat) if n is None else n))(*flat)
+
+
+def message_buffer() -> ctypes.Array:
+    """A buffer for one of the library's messages."""
+    return ctypes.create_string_buffer(MESSAGE_SIZE)
+
+
+def text(buffer: ctypes.Array) -> str:
+    """The message in ``buffer``."""
+    return buffer.value.decode()
+
+
+class CompiledKernels:
+    """The dynamics of one configuration's library with a fixed parameter vector and preallocated buffers.
+
+    Parameters
+    ----------
+    library
+        The loaded library.
     p
         The kernel parameter vector (fixed per instance).
     """
 
-    def __init__(self, path: Path, config: ModelConfig, p: np.ndarray) -> None:
-        self._lib = ctypes.CDLL(str(path))
+    def __init__(self, library: KernelLibrary, p: np.ndarray) -> None:
+        self.library = library
+        self._lib = library.lib
+        config = library.config
         nq, nu = config.n_q, config.n_u
         self._buffers = {name: np.zeros(size) for name, size in {
             "q": nq, "qd": nq, "u": nu, "ud": nu, "udd": nu, "d": 3, "x": 2 * nq, "z": 4,
             "p": len(p), "out_q": nq, "out_x": 2 * nq, "out_jets": 3 * nq, "out_ext": 21}.items()}
         self._buffers["p"][:] = p
-        self._ptr = {name: buf.ctypes.data_as(_DOUBLE_P) for name, buf in self._buffers.items()}
+        self._ptr = {name: buf.ctypes.data_as(_DP) for name, buf in self._buffers.items()}
         self._nq = nq
-        for name in ("accelerations", "derivative_jets", "advance") + (("extended_coefficients",) if
-                                                                        hasattr(self._lib, "extended_coefficients") else ()):
-            getattr(self._lib, name).restype = ctypes.c_int
-        self._lib.advance.argtypes = [_DOUBLE_P, _DOUBLE_P, _DOUBLE_P, ctypes.c_double, ctypes.c_int, _DOUBLE_P, _DOUBLE_P]
 
-    def _check(self, status: int, what: str) -> None:
+    @staticmethod
+    def _check(status: int, what: str) -> None:
         if status != 0:
-            # M(q) is positive definite for every finite q: a failed factorisation means a
-            # non-finite state (the motion diverged) or parameters so extreme that M is
-            # numerically singular
-            raise FloatingPointError(f"{what}: the mass matrix could not be factored (the state is not finite: "
-                                     "the motion diverged; or the parameters are extreme)")
+            raise FloatingPointError(f"{what}: {KERNEL_FAILURE}")
 
     def accelerations(self, q, qd, u, d) -> np.ndarray:
         """q'' (see Vehicle.accelerations)."""
@@ -77,7 +181,7 @@ class CompiledKernels:
         """State after ``nsub`` RK4 sub-steps over ``h`` (see integrate.advance)."""
         b, p = self._buffers, self._ptr
         b["x"][:], b["u"][:], b["d"][:] = x, u, d
-        self._check(self._lib.advance(p["x"], p["u"], p["d"], h, nsub, p["p"], p["out_x"]), "advance")
+        self._check(self._lib.rk4_advance(p["x"], p["u"], p["d"], h, nsub, p["p"], p["out_x"]), "advance")
         return b["out_x"].copy()
 
     def derivative_jets(self, q, qd, u, ud, udd) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -100,21 +204,6 @@ class CompiledKernels:
 
 
 def load_compiled(config: ModelConfig, p: np.ndarray) -> CompiledKernels | None:
-    """The compiled kernels of ``config`` with parameters ``p``, or None (pure-Python path).
-
-    Compiles the C source beside the Python kernels if its library is missing.
-    """
-    if backend_disabled():
-        return None
-    c_path = kernel_path(config).with_suffix(".c")
-    lib = library_path(c_path)
-    if not lib.is_file():
-        if not c_path.is_file() or not os.access(c_path.parent, os.W_OK):
-            return None
-        lib = compile_library(c_path)
-        if lib is None:
-            return None
-    try:
-        return CompiledKernels(lib, config, p)
-    except OSError:
-        return None
+    """The compiled dynamics of ``config`` with parameters ``p``, or None (pure-Python path)."""
+    library = load_library(config)
+    return None if library is None else CompiledKernels(library, p)

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import os
 import shutil
+import sys
 import subprocess
 import tempfile
 from pathlib import Path
@@ -21,7 +22,10 @@ def compile_library(c_path: Path) -> Path | None:
     target = library_path(c_path)
     fd, tmp = tempfile.mkstemp(dir=c_path.parent, suffix=".so.tmp")
     os.close(fd)
-    result = subprocess.run([compiler, "-O2", "-shared", "-fPIC", "-o", tmp, str(c_path), "-lm"],
+    # ELF: calls between the library's own functions bind to them, never to a symbol of the same
+    # name loaded before (a host's, or libc's)
+    local = ["-Wl,-Bsymbolic"] if sys.platform.startswith("linux") else []
+    result = subprocess.run([compiler, "-O2", "-shared", "-fPIC", *local, "-o", tmp, str(c_path), "-lm"],
                             capture_output=True, text=True)
     if result.returncode != 0:
         os.unlink(tmp)

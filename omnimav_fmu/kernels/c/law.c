@@ -1,36 +1,13 @@
-/* See controller_law.h. Each function names the Python function of omnimav_fmu.controller it
- * mirrors. */
-#include "controller_law.h"
-
+/* The dynamic feedback-linearising control law: omnimav_fmu.controller.FeedbackLinearizingController
+ * in C (see kernels.h). Each function names the Python function it mirrors; the decoupling matrix
+ * and the output derivatives come from extended_coefficients (dynamics.c). */
+#if EXTENDED
 #include <float.h>
 #include <math.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <string.h>
 
-/* controller.SINGULAR_RCOND */
-#define SINGULAR_RCOND 1e-3
-
-/* VehicleParams' defaults (the paper's Table I) in SCALAR_NAMES order. */
-static const double TABLE_I[N_SCALARS] = {5.0, 2.0, 9.5e-3, 1.86e-3, 0.5, 0.5, 0.5, 0.1, 0.9, 9.81};
-
-/* The FloatingPointError text of cbackend.CompiledKernels._check for extended_coefficients. */
-static const char KERNEL_FAILURE[] = "extended_coefficients: the mass matrix could not be factored (the state is not "
-                                     "finite: the motion diverged; or the parameters are extreme)";
-
 /* ------------------------------------------------------------------------------- messages */
-
-/* Append printf-formatted text to the string in buffer (truncated at size). */
-static void append(char *buffer, size_t size, const char *format, ...) PRINTF_LIKE(3, 4);
-static void append(char *buffer, size_t size, const char *format, ...)
-{
-    size_t used = strlen(buffer);
-    va_list args;
-    if (used + 1 >= size) return;
-    va_start(args, format);
-    vsnprintf(buffer + used, size - used, format, args);
-    va_end(args);
-}
 
 /* Python's format(value, ".3g"): C's "%.3g", except that every NaN prints as "nan". */
 static void format_g3(double value, char *text, size_t size)
@@ -39,32 +16,21 @@ static void format_g3(double value, char *text, size_t size)
     else snprintf(text, size, "%.3g", value);
 }
 
-/* Python's repr(complex(value, 0.0)) for value != 0: "(-1.5+0j)", "(-2+0j)", "(-inf+0j)". */
-static void complex_repr(double value, char *text, size_t size)
-{
-    char real[32];
-    size_t n;
-    format_repr(value, real, sizeof real);
-    n = strlen(real);
-    if (n > 2 && strcmp(real + n - 2, ".0") == 0) real[n - 2] = '\0';  /* added by format_repr */
-    snprintf(text, size, "(%s+0j)", real);
-}
-
 /* Append Python's repr of a list of n numbers, each printed by item: "[a, b, c]". */
 static void append_list(char *buffer, size_t size, const double *values, int n,
                         void (*item)(double, char *, size_t))
 {
     char text[40];
-    append(buffer, size, "[");
+    append_text(buffer, size, "[");
     for (int i = 0; i < n; ++i) {
         item(values[i], text, sizeof text);
-        append(buffer, size, "%s%s", i ? ", " : "", text);
+        append_text(buffer, size, "%s%s", i ? ", " : "", text);
     }
-    append(buffer, size, "]");
+    append_text(buffer, size, "]");
 }
 
 /* controller._where: the two quantities whose vanishing makes D singular. */
-static void describe_where(const double x[10], const double z[4], char *text, size_t size)
+static void describe_where(const double x[NX], const double z[4], char *text, size_t size)
 {
     char u_ns[32], cosine[32];
     format_g3(z[1], u_ns, sizeof u_ns);
@@ -189,7 +155,7 @@ static void lstsq32(const double A[6], const double b[3], double x[2])
 
 /* controller.conditioning: reciprocal 1-norm condition number of D with column j divided by
  * scale[j]; reason "" or why D counts as singular. */
-static double conditioning(const double x[10], const double z[4], const double D[9], const double scale[3],
+static double conditioning(const double x[NX], const double z[4], const double D[9], const double scale[3],
                            char *reason, size_t size)
 {
     double norms[3], Dn[9], inverse[9], condition = 0.0;
@@ -239,10 +205,10 @@ static void crossing(const double previous[3], const double side[3], char *reaso
         if (!(a * b <= 0.0)) continue;
         format_g3(a, from, sizeof from);
         format_g3(b, to, sizeof to);
-        append(reason, size, "%s%s went from %s%s to %s%s", changed++ ? " and " : "", names[k], from, units[k],
+        append_text(reason, size, "%s%s went from %s%s to %s%s", changed++ ? " and " : "", names[k], from, units[k],
                to, units[k]);
     }
-    if (!changed) append(reason, size, "det D changed sign");
+    if (!changed) append_text(reason, size, "det D changed sign");
 }
 
 /* controller.regularised_solve: bounded least squares (D^T D + eps I) w = D^T target, non-finite
@@ -272,7 +238,7 @@ static void regularised_solve(const double D[9], const double target[3], double 
 
 /* One row of extension.output_derivatives at w = 0: y^(row + 1) of the extended system, from the
  * drift of extended_coefficients. 0, or -1 (kernel failure). */
-static int output_derivative(const ControlLaw *law, const double x[10], const double z[4], int row, double y[3])
+static int output_derivative(const ControlLaw *law, const double x[NX], const double z[4], int row, double y[3])
 {
     double coefficients[21];
     if (extended_coefficients(x, z, law->p, coefficients)) return -1;
@@ -295,11 +261,11 @@ static void gains_from_poles(const double *poles, int n, double *gains)
  * message when the kernel fails or a norm is zero or not finite. */
 static int hover_column_norms(ControlLaw *law, char *message, size_t size)
 {
-    double x[10] = {0.0}, coefficients[21];
-    char reason[LAW_MESSAGE] = "", text[32];
+    double x[NX] = {0.0}, coefficients[21];
+    char reason[MESSAGE_SIZE] = "", text[32];
     int changed = 0;
     if (extended_coefficients(x, law->hover_z, law->p, coefficients)) {
-        snprintf(reason, sizeof reason, "%s", KERNEL_FAILURE);
+        snprintf(reason, sizeof reason, "extended_coefficients: %s", KERNEL_FAILURE);
     } else {
         int usable = 1;
         column_norms(coefficients + 12, law->column_scale);
@@ -310,23 +276,37 @@ static int hover_column_norms(ControlLaw *law, char *message, size_t size)
     }
     snprintf(message, size, "the controller's nominal model (parameters ");
     for (int i = 0; i < N_SCALARS; ++i) {  /* the dict of the parameters that differ from Table I */
-        if (law->p[i] == TABLE_I[i]) continue;
+        if (law->p[i] == SCALAR_DEFAULTS[i]) continue;
         format_repr(law->p[i], text, sizeof text);
-        append(message, size, "%s'%s': %s", changed++ ? ", " : "{", SCALAR_NAMES[i], text);
+        append_text(message, size, "%s'%s': %s", changed++ ? ", " : "{", SCALAR_NAMES[i], text);
     }
-    append(message, size, "%s) has no usable decoupling matrix at hover: %s", changed ? "}" : "as Table I", reason);
+    append_text(message, size, "%s) has no usable decoupling matrix at hover: %s", changed ? "}" : "as Table I", reason);
     return -1;
+}
+
+int law_build(ControlLaw *law, const double p[N_P], const double gains[4], const double law_gains[5],
+              int integral_action, char *message, size_t size)
+{
+    if (size) message[0] = '\0';
+    memset(law, 0, sizeof *law);
+    memcpy(law->p, p, sizeof law->p);
+    /* initial_state: Vehicle.hover_inputs, every thrust m_tot g / N */
+    law->hover_z[0] = law->hover_z[1] = (p[P_M_B] + 2.0 * p[P_M_P]) * p[P_G] / 2.0;
+    memcpy(law->gains, gains, sizeof law->gains);
+    memcpy(law->law_gains, law_gains, sizeof law->law_gains);
+    law->integral_action = integral_action != 0;
+    return hover_column_norms(law, message, size);
 }
 
 int law_setup(ControlLaw *law, const double scalars[N_SCALARS], const double poles[4], int integral_action,
               double integral_pole, char *message, size_t size)
 {
     char text[32];
-    double five[5];
+    double five[5], gains[4], law_gains[5], p[N_P];
     if (size) message[0] = '\0';
     if (vehicle_params_check(scalars, message, size)) return -1;
     for (int i = 0; i < 4; ++i)
-        if (!(poles[i] < 0.0)) {  /* fmu_src/pythonfmu/controller.py ControllerSlave._build */
+        if (!(poles[i] < 0.0)) {
             format_repr(poles[i], text, sizeof text);
             snprintf(message, size, "parameter pole[%d] must be < 0 (stable error dynamics), got %s", i + 1, text);
             return -1;
@@ -336,32 +316,26 @@ int law_setup(ControlLaw *law, const double scalars[N_SCALARS], const double pol
         snprintf(message, size, "parameter integral_pole must be < 0 (a stable integral mode), got %s", text);
         return -1;
     }
-    memset(law, 0, sizeof *law);
-    vehicle_params_vector(scalars, 2, law->p);
-    /* initial_state: Vehicle.hover_inputs, every thrust m_tot g / N */
-    law->hover_z[0] = law->hover_z[1] = (scalars[P_M_B] + 2.0 * scalars[P_M_P]) * scalars[P_G] / 2.0;
-    if (hover_column_norms(law, message, size)) return -1;
     for (int i = 0; i < 4; ++i)
         if (!isfinite(poles[i])) {  /* gains_from_poles */
             snprintf(message, size, "poles must be finite, got ");
-            append_list(message, size, poles, 4, complex_repr);
+            append_list(message, size, poles, 4, format_repr);
             return -1;
         }
-    memcpy(law->poles, poles, sizeof law->poles);
-    gains_from_poles(poles, 4, law->gains);
-    law->integral_action = integral_action != 0;
-    if (law->integral_action) {
-        memcpy(five, poles, 4 * sizeof(double));
-        five[4] = integral_pole;
-        gains_from_poles(five, 5, law->law_gains);
+    gains_from_poles(poles, 4, gains);
+    memcpy(five, poles, 4 * sizeof(double));
+    five[4] = integral_pole;
+    if (integral_action) {
+        gains_from_poles(five, 5, law_gains);
     } else {
-        law->law_gains[0] = 0.0;
-        memcpy(law->law_gains + 1, law->gains, sizeof law->gains);
+        law_gains[0] = 0.0;
+        memcpy(law_gains + 1, gains, sizeof gains);
     }
-    return 0;
+    vehicle_params_vector(scalars, p);
+    return law_build(law, p, gains, law_gains, integral_action, message, size);
 }
 
-int law_consistent_state(const ControlLaw *law, const double x[10], const double ref[15], double z[4])
+int law_consistent_state(const ControlLaw *law, const double x[NX], const double ref[15], double z[4])
 {
     memset(z, 0, 4 * sizeof(double));
     for (int order = 2; order <= 3; ++order) {
@@ -383,14 +357,14 @@ int law_consistent_state(const ControlLaw *law, const double x[10], const double
     return 0;
 }
 
-int law_evaluate(const ControlLaw *law, const double x[10], const double z[4], const double ref[15],
+int law_evaluate(const ControlLaw *law, const double x[NX], const double z[4], const double ref[15],
                  const double *previous, const double integral[3], LawOutput *out)
 {
     double coefficients[21], target[3], det = 0.0;
     const double *drift = coefficients, *D = coefficients + 12;  /* y^(1..4) at w = 0 (4 x 3), D (3 x 3) */
     memset(out, 0, sizeof *out);
     if (extended_coefficients(x, z, law->p, coefficients)) {
-        snprintf(out->message, sizeof out->message, "%s", KERNEL_FAILURE);
+        snprintf(out->message, sizeof out->message, "extended_coefficients: %s", KERNEL_FAILURE);
         return -1;
     }
     /* target = ref'''' + errors @ gains (+ k_I sigma) - b, errors = ref[:, :4] - y^(0..3) */
@@ -413,6 +387,7 @@ int law_evaluate(const ControlLaw *law, const double x[10], const double z[4], c
         lu_solve(&f, target, out->w);
         det = lu_det(&f);
     }
+    memcpy(out->derivatives, drift, sizeof out->derivatives);
     out->u[0] = z[0];
     out->u[1] = z[1];
     out->u[2] = out->w[2];
@@ -424,7 +399,7 @@ int law_evaluate(const ControlLaw *law, const double x[10], const double z[4], c
     return 0;
 }
 
-int law_consistent_integral(const ControlLaw *law, const double x[10], const double z[4], const double ref[15],
+int law_consistent_integral(const ControlLaw *law, const double x[NX], const double z[4], const double ref[15],
                             double integral[3])
 {
     static const double zero[3] = {0.0, 0.0, 0.0};
@@ -453,3 +428,4 @@ void law_advance(const double z[4], const double w[3], double h, double z_next[4
     z_next[2] = z[2] + h * v1;
     z_next[3] = z[3] + h * v2;
 }
+#endif

@@ -1,8 +1,7 @@
-/* Hand-written part of the compiled kernels of omnimav_fmu (see cbackend.py).
- * The generated part (k_mass_matrix, k_rhs, k_jets1, k_jets2) and the macros NQ, NU, SERVO,
- * EXTENDED are prepended by the generator. Same algorithms as vehicle.py, integrate.py,
- * extension.py and controller.py, which stay the reference (and the fallback).
- * Return codes: 0 ok, -1 singular mass matrix. */
+/* The dynamics: linear solves, accelerations, the RK4 advance and the output derivatives of the
+ * extended system, over the generated k_mass_matrix, k_rhs, k_jets1 and k_jets2
+ * (omnimav_fmu/kernels/c_source.py prints them above). Same algorithms as vehicle.py,
+ * integrate.py and extension.py, which stay the reference (and the fallback). */
 #include <math.h>
 #include <string.h>
 
@@ -89,7 +88,7 @@ static int derivative(const double *x, const double *u, const double *d, const d
     return accelerations(x, x + NQ, u, d, p, dx + NQ);
 }
 
-int advance(const double *x0, const double *u, const double *d, double h, int nsub, const double *p, double *x)
+int rk4_advance(const double *x0, const double *u, const double *d, double h, int nsub, const double *p, double *x)
 {
     double k1[2 * NQ], k2[2 * NQ], k3[2 * NQ], k4[2 * NQ], s[2 * NQ];
     double dt = h / nsub;

@@ -1,0 +1,234 @@
+"""ctypes fronts of the models' C (``c/plant.c``, ``reference.c``, ``law.c``, ``controller.c``).
+
+Each front holds its C structs and preallocated buffers and turns a failure's message into the
+error the Python reference raises or returns (:mod:`omnimav_fmu.sampled`,
+:mod:`omnimav_fmu.controller` choose between the two).
+"""
+from __future__ import annotations
+
+import ctypes
+from collections.abc import Sequence
+
+import numpy as np
+
+from ..limits import MESSAGE_SIZE
+from .compiled import KernelLibrary, doubles, message_buffer, text
+
+_DP = ctypes.POINTER(ctypes.c_double)
+
+
+def _view(array: ctypes.Array, shape: tuple[int, ...] | None = None) -> np.ndarray:
+    """A numpy view of a ctypes array of doubles (no copy)."""
+    view = np.frombuffer(array, dtype=float)
+    return view if shape is None else view.reshape(shape)
+
+
+class _Buffers:
+    """Named numpy buffers with C pointers, for the hot calls."""
+
+    def __init__(self, **sizes: int) -> None:
+        self.array = {name: np.zeros(size) for name, size in sizes.items()}
+        self.pointer = {name: a.ctypes.data_as(_DP) for name, a in self.array.items()}
+
+
+class CompiledPlant:
+    """The sampled plant in C (``plant_setup``, ``plant_step``).
+
+    Raises ValueError with the C check's message for an invalid parameter or max_step.
+    """
+
+    def __init__(self, library: KernelLibrary, scalars: Sequence[float], max_step: float, x0: Sequence[float]) -> None:
+        self._lib = library.lib
+        s = library.structs
+        self._model, self._state = s["PlantModel"](), s["PlantState"]()
+        message = message_buffer()
+        if self._lib.plant_setup(self._model, doubles(scalars), float(max_step), message, MESSAGE_SIZE):
+            raise ValueError(text(message))
+        self.x = _view(self._state.x)
+        self.x[:] = x0
+        config = library.config
+        self._buffers = _Buffers(command=config.n_u, d=3)
+        self._warning, self._error = message_buffer(), message_buffer()
+
+    @property
+    def clamp_count(self) -> int:
+        """(step, thrust) pairs whose negative thrust was clamped to 0."""
+        return self._state.clamp_count
+
+    @property
+    def clamped(self) -> int:
+        """Bit i set: thrust i was negative at the last step."""
+        return self._state.clamped
+
+    def restore(self, x: Sequence[float], clamp_count: int, clamped: int) -> None:
+        """Set the state, the count and the clamp episode (an FMU state)."""
+        self.x[:] = x
+        self._state.clamp_count, self._state.clamped = int(clamp_count), int(clamped)
+
+    def snapshot(self) -> dict:
+        """The state as plain data (an FMU state): x, clamp_count, clamped."""
+        return {"x": self.x.tolist(), "clamp_count": self.clamp_count, "clamped": self.clamped}
+
+    def step(self, command: Sequence[float], d: Sequence[float], t: float, h: float) -> tuple[list[str], str]:
+        """doStep(t, h): (warnings, error); error "" when the step succeeded (x then advanced)."""
+        b = self._buffers
+        b.array["command"][:], b.array["d"][:] = command, d
+        self._lib.plant_step(self._model, self._state, b.pointer["command"], b.pointer["d"], t, h, self._warning,
+                             self._error, MESSAGE_SIZE)
+        warning = text(self._warning)
+        return (warning.split("\n") if warning else []), text(self._error)
+
+
+def reference_check(library: KernelLibrary, params: Sequence[float]) -> None:
+    """ValueError with the C check's message unless ``params`` (Reference's fields in order) are valid."""
+    message = message_buffer()
+    if library.lib.reference_check(doubles(params), message, MESSAGE_SIZE):
+        raise ValueError(text(message))
+
+
+class CompiledReference:
+    """The pose reference in C: ``evaluate(t)`` is Reference.evaluate (checked at construction)."""
+
+    def __init__(self, library: KernelLibrary, params: Sequence[float]) -> None:
+        reference_check(library, params)
+        self._lib = library.lib
+        self._params = doubles(params)
+        self._out = (ctypes.c_double * 15)()
+        self._view = _view(self._out, (3, 5))
+
+    def evaluate(self, t: float) -> np.ndarray:
+        """The reference pose and its derivatives 0..4 at ``t``, shape (3, 5)."""
+        self._lib.reference_evaluate(self._params, t, self._out)
+        return self._view.copy()
+
+
+class CompiledLaw:
+    """The control law in C, built from gains (``law_build``) or from the FMU's parameters (``law_setup``).
+
+    Use :meth:`from_gains` or :meth:`from_poles`; both raise ValueError with the C message.
+    """
+
+    def __init__(self, library: KernelLibrary) -> None:
+        self.library = library
+        self._lib = library.lib
+        s = library.structs
+        self.law, self.out = s["ControlLaw"](), s["LawOutput"]()
+        self._buffers = _Buffers(x=2 * library.config.n_q, z=4, ref=15, previous=3, integral=3)
+        out = self.out
+        self.views = {"u": _view(out.u), "w": _view(out.w), "derivatives": _view(out.derivatives, (3, 3)),
+                      "side": _view(out.side), "errors": _view(out.errors, (3, 4))}
+
+    @classmethod
+    def from_gains(cls, library: KernelLibrary, p: Sequence[float], gains: Sequence[float],
+                   law_gains: Sequence[float], integral_action: bool) -> "CompiledLaw":
+        """The law of the kernel parameter vector ``p`` of checked parameters and computed gains
+        (FeedbackLinearizingController)."""
+        self = cls(library)
+        message = message_buffer()
+        if self._lib.law_build(self.law, doubles(p), doubles(gains), doubles(law_gains), int(integral_action),
+                               message, MESSAGE_SIZE):
+            raise ValueError(text(message))
+        return self
+
+    @classmethod
+    def from_poles(cls, library: KernelLibrary, scalars: Sequence[float], poles: Sequence[float],
+                   integral_action: bool, integral_pole: float) -> "CompiledLaw":
+        """The law of the controller FMU's parameters, checked as the FMU checks them."""
+        self = cls(library)
+        message = message_buffer()
+        if self._lib.law_setup(self.law, doubles(scalars), doubles(poles), int(integral_action), float(integral_pole),
+                               message, MESSAGE_SIZE):
+            raise ValueError(text(message))
+        return self
+
+    def evaluate(self, x, z, ref, previous, integral) -> int:
+        """``law_evaluate`` into :attr:`out` (read it through :attr:`views`); 0, or -1 (message in out)."""
+        a, p = self._buffers.array, self._buffers.pointer
+        a["x"][:], a["z"][:], a["ref"][:] = x, z, np.ravel(ref)
+        if previous is not None:
+            a["previous"][:] = previous
+        if integral is not None:
+            a["integral"][:] = integral
+        return self._lib.law_evaluate(self.law, p["x"], p["z"], p["ref"], None if previous is None else p["previous"],
+                                      p["integral"], self.out)
+
+    def consistent_state(self, x, ref) -> np.ndarray:
+        """z matched to (x, ref); FloatingPointError when the kernels fail."""
+        z = (ctypes.c_double * 4)()
+        if self._lib.law_consistent_state(self.law, doubles(x), doubles(ref), z):
+            raise FloatingPointError("consistent_state: the kernels failed at the initial plant state")
+        return np.array(z)
+
+    def consistent_integral(self, x, z, ref) -> np.ndarray:
+        """The bumpless integrator state; FloatingPointError when the kernels fail."""
+        sigma = (ctypes.c_double * 3)()
+        if self._lib.law_consistent_integral(self.law, doubles(x), doubles(z), doubles(ref), sigma):
+            raise FloatingPointError("consistent_integral: the kernels failed at the initial plant state")
+        return np.array(sigma)
+
+
+class CompiledController:
+    """The sampled controller in C (``controller_*``) over a :class:`CompiledLaw`."""
+
+    def __init__(self, law: CompiledLaw) -> None:
+        self.law = law
+        self._lib = law.library.lib
+        self.state = law.library.structs["ControllerState"]()
+        self._lib.controller_reset(law.law, self.state)
+        self._buffers = _Buffers(x=2 * law.library.config.n_q, ref=15)
+        self._warning, self._error = message_buffer(), message_buffer()
+        self.z, self.integral = _view(self.state.z), _view(self.state.integral)
+        self.previous = _view(self.state.previous)
+
+    @property
+    def out(self):
+        """The law's output at the inputs now set (a LawOutput: u, w, condition, singular, ...), None when not current."""
+        return self.state.out if self.state.current else None
+
+    @property
+    def was_singular(self) -> bool:
+        """A singular episode is going on (its warning was given)."""
+        return bool(self.state.was_singular)
+
+    def snapshot(self) -> dict:
+        """The state as plain data (an FMU state): z, integral, was_singular, previous."""
+        state = self.state
+        return {"z": self.z.tolist(), "integral": self.integral.tolist(), "was_singular": bool(state.was_singular),
+                "previous": self.previous.tolist() if state.has_previous else None}
+
+    def restore(self, snapshot: dict) -> None:
+        """Set the state of a :meth:`snapshot` (its values checked by the caller)."""
+        state = self.state
+        self.z[:], self.integral[:] = snapshot["z"], snapshot["integral"]
+        state.was_singular = int(bool(snapshot["was_singular"]))
+        state.has_previous = int(snapshot["previous"] is not None)
+        self.previous[:] = snapshot["previous"] if state.has_previous else (0.0, 0.0, 0.0)
+        state.current = 0
+
+    def _inputs(self, x, ref) -> tuple:
+        a, p = self._buffers.array, self._buffers.pointer
+        a["x"][:], a["ref"][:] = x, np.ravel(ref)
+        return p["x"], p["ref"]
+
+    def start(self, x, ref) -> str:
+        """``controller_start``: the error, or ""."""
+        self._lib.controller_start(self.law.law, self.state, *self._inputs(x, ref), self._error, MESSAGE_SIZE)
+        return text(self._error)
+
+    def invalidate(self) -> None:
+        """An input changed: the next read evaluates the law again."""
+        self.state.current = 0
+
+    def evaluate(self, x, ref, t: float) -> tuple[str, str]:
+        """``controller_evaluate``: (warning, error); the result in :attr:`CompiledLaw.views` of the state's out."""
+        if self.state.current:
+            return "", ""
+        self._lib.controller_evaluate(self.law.law, self.state, *self._inputs(x, ref), t, self._warning, self._error,
+                                      MESSAGE_SIZE)
+        return text(self._warning), text(self._error)
+
+    def step(self, x, ref, t: float, h: float) -> tuple[str, str]:
+        """``controller_step``: (warning, error)."""
+        self._lib.controller_step(self.law.law, self.state, *self._inputs(x, ref), t, h, self._warning, self._error,
+                                  MESSAGE_SIZE)
+        return text(self._warning), text(self._error)
