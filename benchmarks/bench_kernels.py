@@ -2,8 +2,10 @@
 
 Run: ``.venv/bin/python benchmarks/bench_kernels.py``. Prints microseconds per call and the
 Python/C ratio for: q'' (Type 2, N = 2, option 2), one RK4 advance of 1 ms, the output
-derivative jets, and the whole control law (b, D and the solve). Targets (issue 7): control law
-<= 50 us, q'' <= 10 us.
+derivative jets, and the whole control law (b, D and the solve). Then, in the compiled process, the
+control law in C (``kernels/c/law.c``, what the library's compiled path and every FMU run) against
+the library's Python law over the same compiled kernels (the numpy-bound path that the C law
+replaced: 34 us on a quiet machine). Targets: control law <= 8 us (issue 14), q'' <= 10 us.
 """
 from __future__ import annotations
 
@@ -17,6 +19,7 @@ CASES = {
     "RK4 advance, h = 1 ms": "advance(v, x, u, (0.0, 0.0, 0.0), 1e-3, 1e-3)",
     "derivative jets": "v.derivative_jets(q, qd, u, u, u)",
     "control law": "c.evaluate(x, z, ref)",
+    "control law, Python law over C kernels": "numpy_law.evaluate(x, z, ref)",
 }
 
 SETUP = """
@@ -24,7 +27,7 @@ from omnimav_fmu import Vehicle
 from omnimav_fmu.controller import FeedbackLinearizingController
 from omnimav_fmu.integrate import advance
 from omnimav_fmu.scenarios import scenarios
-v = Vehicle(); c = FeedbackLinearizingController()
+v = Vehicle(); c = FeedbackLinearizingController(); numpy_law = FeedbackLinearizingController(law_in_c=False)
 s = scenarios(v)['sim2']; x = s.x0; q, qd = x[:5], x[5:]; z = c.initial_state(); ref = s.reference.evaluate(0.3)
 u = v.hover_inputs() + 0.3
 """
@@ -51,8 +54,11 @@ def measure(backend: str) -> dict[str, float]:
 def main() -> None:
     compiled, python = measure("c"), measure("python")
     print(f"{'per call':28s} {'C [us]':>10s} {'Python [us]':>12s} {'Python/C':>9s}")
-    for name in CASES:
+    for name in list(CASES)[:-1]:
         print(f"{name:28s} {compiled[name]:10.2f} {python[name]:12.2f} {python[name] / compiled[name]:9.1f}")
+    law, numpy_law = compiled["control law"], compiled["control law, Python law over C kernels"]
+    print(f"\ncontrol law in C {law:.2f} us per evaluation (target <= 8 us), the Python law over the same C kernels "
+          f"{numpy_law:.2f} us: {numpy_law / law:.1f}x faster (the target is 34/8 = 4.2x)")
 
 
 if __name__ == "__main__":

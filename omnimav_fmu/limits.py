@@ -25,5 +25,8 @@ SINGULAR_RCOND = 1e-3
 KERNEL_FAILURE = ("the mass matrix could not be factored (the state is not finite: the motion diverged; "
                   "or the parameters are extreme)")
 
+#: Why a controller cannot start at the initial plant state (its bumpless z needs the kernels there).
+START_FAILURE = "initialisation failed: the mass matrix could not be factored at the initial plant state"
+
 #: Longest message the C kernels write (bytes, with the terminating zero); longer ones are cut.
 MESSAGE_SIZE = 512

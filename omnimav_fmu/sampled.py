@@ -35,6 +35,7 @@ from .config import SCALAR_PARAMETERS, ModelConfig
 from .controller import ControllerOutput, FeedbackLinearizingController
 from .integrate import advance
 from .kernels.compiled import load_library
+from .limits import START_FAILURE
 from .kernels.models import CompiledController, CompiledLaw, CompiledPlant, CompiledReference
 from .params import VehicleParams
 from .reference import Reference
@@ -135,7 +136,7 @@ class SampledController:
             self.integral = (self.law.consistent_integral(x, self.z, ref) if self.law.integral_action
                              else np.zeros(3))
         except (FloatingPointError, np.linalg.LinAlgError):
-            return "initialisation failed: the mass matrix could not be factored at the initial plant state"
+            return START_FAILURE
         self.out, self.was_singular, self.previous = None, False, None
         return ""
 

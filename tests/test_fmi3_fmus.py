@@ -94,7 +94,7 @@ def test_fmi3_binary_exports_the_fmi3_api_and_the_listed_sources_are_shipped(nam
     (build,) = md.buildConfigurations  # from sources/buildDescription.xml
     assert build.modelIdentifier == identifier
     listed = {f for files in build.sourceFileSets for f in files.sourceFiles}
-    assert {"fmi3_slave.c", "slave_core.c", "common.c"} <= listed and "fmi2_slave.c" not in listed
+    assert {"fmi3_slave.c", "slave_core.c", "kernels.c"} <= listed and "fmi2_slave.c" not in listed
     assert {f"sources/{f}" for f in listed} <= members
 
 

@@ -208,12 +208,14 @@ def test_integral_pole_is_validated_by_the_fmus(name: str, pole: float) -> None:
 
 @pytest.mark.parametrize("name", LOOPS)
 def test_paper_law_is_unchanged_bit_for_bit(name: str) -> None:
-    """integral_action = false (the default) gives the floats of the FMUs before integral action."""
+    """integral_action = false (the default) gives the floats of the native FMUs before integral
+    action, in both FMU sets (they run the same C law)."""
     golden = json.loads(GOLDEN.read_text())
     spec = golden["options"]
     result = run(loop(name), RunOptions(stop_time=spec["stop_time"], step_size=spec["step_size"],
                                         parameters={**spec["parameters"], "controller.integral_action": False},
                                         logging_on=False))
     assert result.ok
-    for variable, expected in golden["loops"][name].items():
+    native = name if name.endswith("Native") else f"{name}Native"
+    for variable, expected in golden["loops"][native].items():
         assert float(result[variable][-1]).hex() == expected, variable

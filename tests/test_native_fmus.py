@@ -291,7 +291,7 @@ def test_native_capabilities_and_listed_sources(name: str) -> None:
     (build,) = md.buildConfigurations
     assert build.modelIdentifier == cs.modelIdentifier
     listed = [f for files in build.sourceFileSets for f in files.sourceFiles]
-    assert "fmi2_slave.c" in listed and "common.c" in listed
+    assert "fmi2_slave.c" in listed and "kernels.c" in listed
     assert ("kernels.c" in listed) == (name != "OmniMavReferenceNative")  # the compiled kernels, not the reference
     members = set(zipfile.ZipFile(fmu_path(name)).namelist())
     missing = [f for f in listed if f"sources/{f}" not in members]

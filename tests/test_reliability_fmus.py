@@ -160,17 +160,17 @@ def test_negative_thrust_is_clamped_counted_and_warned_on_every_plant(fmu, negat
 
 
 # ------------------------------------------------------------------ exceptions inside doStep
-def test_exception_inside_do_step_reaches_the_host_with_its_traceback():
-    """A finite but absurd thrust overflows the plant's RK4: the library raises inside doStep."""
+@pytest.mark.parametrize("backend", ["c", "python"])
+def test_an_overflowing_step_is_an_error_naming_the_step(backend: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A finite but absurd thrust overflows the plant's RK4 (the kernels' C, or the library's Python
+    where none is compiled): an Error naming the step, the input kept."""
+    monkeypatch.setenv("OMNIMAV_BACKEND", backend)
     inst = Instance("OmniMavPlant")
     try:
         inst.initialize({"u_Ns": 1e300})
         assert status_of(lambda: inst.slave.doStep(0.0, 0.01)) == 3
         (error,) = inst.errors()
-        assert "doStep(0.0, 0.01) failed: FloatingPointError" in error
-        assert "Traceback (most recent call last):" in error
-        for frame in ("runtime.py", "plant.py", "integrate.py", "in advance"):
-            assert frame in error, error
+        assert "doStep(0.0, 0.01)" in error, error
         assert inst.get(["u_Ns"]) == [1e300]
     finally:
         inst.free()

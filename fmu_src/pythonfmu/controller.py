@@ -147,8 +147,9 @@ class ControllerSlave(TableSlave):
         return self.output_reader(name)()
 
     def output_reader(self, name: str) -> Callable[[], Any]:
-        if name in self.output_names[:2]:
-            index = self.output_names.index(name)
+        outputs = ModelConfig(2, 2, self.OPTION).input_names()  # called while the table is registered
+        if name in outputs[:2]:
+            index = outputs.index(name)
             return lambda: float((self.controller if self.controller is not None else self._build()).z[index])
         if name == "condition":
             return lambda: float(self.evaluation().condition)

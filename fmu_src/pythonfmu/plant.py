@@ -148,7 +148,7 @@ class PlantSlave(TableSlave):
     def output_reader(self, name: str) -> Callable[[], Any]:
         if name == "clamp_count":
             return lambda: 0 if self.plant is None else self.plant.clamp_count
-        index, start = self.state_names.index(name), names.start_parameter(name)
+        index, start = self.config().state_names().index(name), names.start_parameter(name)
         return lambda: self.values[start] if self.plant is None else float(self.plant.x[index])
 
     def step(self, t: float, h: float) -> bool:

@@ -94,6 +94,7 @@ def header_text(config: ModelConfig) -> str:
         f"#define SINGULAR_RCOND {limits.SINGULAR_RCOND!r}",
         f"#define MESSAGE_SIZE {limits.MESSAGE_SIZE}",
         f"#define KERNEL_FAILURE {_c_string(limits.KERNEL_FAILURE)}",
+        f"#define START_FAILURE {_c_string(limits.START_FAILURE)}",
         f"static const char *const SCALAR_NAMES[N_SCALARS] = {{{_c_strings(SCALAR_PARAMETERS)}}};",
         f"static const double SCALAR_DEFAULTS[N_SCALARS] = {{{_c_doubles(getattr(defaults, n) for n in SCALAR_PARAMETERS)}}};",
         f"static const char *const REFERENCE_NAMES[N_REFERENCE] = {{{_c_strings(reference)}}};",

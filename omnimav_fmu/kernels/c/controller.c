@@ -18,12 +18,11 @@ void controller_reset(const ControlLaw *law, ControllerState *s)
 int controller_start(const ControlLaw *law, ControllerState *s, const double x[NX], const double ref[15], char *error,
                      size_t size)
 {
-    static const char failure[] = "initialisation failed: the mass matrix could not be factored at the initial plant state";
     controller_reset(law, s);
     error[0] = '\0';
     if (law_consistent_state(law, x, ref, s->z) ||
         (law->integral_action && law_consistent_integral(law, x, s->z, ref, s->integral))) {
-        snprintf(error, size, "%s", failure);
+        snprintf(error, size, "%s", START_FAILURE);
         return -1;
     }
     s->started = 1;
