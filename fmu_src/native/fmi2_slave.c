@@ -116,12 +116,7 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fm
     Slave *s = begin(c, "fmi2SetupExperiment", IN(INSTANTIATED));
     (void)toleranceDefined; (void)tolerance;
     if (s == NULL) return fmi2Error;
-    double start = s->core.time;
-    if (slave_set_start_time(s, startTime) != STATUS_OK) return fmi2Error;
-    if (slave_set_stop_time(s, stopTimeDefined, stopTime) != STATUS_OK) {
-        s->core.time = start; /* an Error changes nothing */
-        return fmi2Error;
-    }
+    if (slave_setup_experiment(s, startTime, stopTimeDefined, stopTime) != STATUS_OK) return fmi2Error;
     return finish(s, fmi2OK);
 }
 

@@ -195,12 +195,7 @@ fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean tolera
     Slave *s = begin(instance, "fmi3EnterInitializationMode", IN(INSTANTIATED));
     (void)toleranceDefined; (void)tolerance;
     if (s == NULL) return fmi3Error;
-    double start = s->core.time;
-    if (slave_set_start_time(s, startTime) != STATUS_OK) return fmi3Error;
-    if (slave_set_stop_time(s, stopTimeDefined, stopTime) != STATUS_OK) {
-        s->core.time = start; /* an Error changes nothing */
-        return fmi3Error;
-    }
+    if (slave_setup_experiment(s, startTime, stopTimeDefined, stopTime) != STATUS_OK) return fmi3Error;
     s->core.mode = INITIALIZATION_MODE;
     return finish(s, STATUS_OK);
 }

@@ -130,28 +130,22 @@ void slave_destroy(Slave *s)
     free(s);
 }
 
-SlaveStatus slave_set_start_time(Slave *s, double start_time)
+SlaveStatus slave_setup_experiment(Slave *s, double start_time, int stop_defined, double stop_time)
 {
+    char stop[32], start[32];
     if (!isfinite(start_time)) {
-        char text[32];
-        format_repr(start_time, text, sizeof text);
-        slave_error(s, "start time %s must be finite", text);
+        format_repr(start_time, start, sizeof start);
+        slave_error(s, "start time %s must be finite", start);
         return STATUS_ERROR;
     }
-    s->core.time = start_time;
-    return STATUS_OK;
-}
-
-SlaveStatus slave_set_stop_time(Slave *s, int defined, double stop_time)
-{
-    if (defined && !(stop_time >= s->core.time)) {
-        char stop[32], start[32];
+    if (stop_defined && !(stop_time >= start_time)) {
         format_repr(stop_time, stop, sizeof stop);
-        format_repr(s->core.time, start, sizeof start);
+        format_repr(start_time, start, sizeof start);
         slave_error(s, "stop time %s is before the start time %s", stop, start);
         return STATUS_ERROR;
     }
-    s->core.stop_time = defined ? stop_time : INFINITY;
+    s->core.time = start_time;
+    s->core.stop_time = stop_defined ? stop_time : INFINITY;
     return STATUS_OK;
 }
 

@@ -25,12 +25,10 @@ INTERNAL void slave_destroy(Slave *s);
 /* Back to the state right after slave_create: start values, time 0, model data zeroed. */
 INTERNAL void slave_restart(Slave *s);
 
-/* The start time of the experiment; STATUS_ERROR unless finite. */
-INTERNAL SlaveStatus slave_set_start_time(Slave *s, double start_time);
-
-/* The stop time of the experiment (``defined`` false: none); STATUS_ERROR if it is before the
- * start time (or NaN). doStep then refuses a step that ends after it. */
-INTERNAL SlaveStatus slave_set_stop_time(Slave *s, int defined, double stop_time);
+/* The experiment's start and stop time (fmi2SetupExperiment, fmi3EnterInitializationMode;
+ * ``stop_defined`` false: no stop time); STATUS_ERROR, changing nothing, unless the start time is
+ * finite and the stop time not before it (nor NaN). doStep then refuses a step that ends after it. */
+INTERNAL SlaveStatus slave_setup_experiment(Slave *s, double start_time, int stop_defined, double stop_time);
 
 /* Start the FMI call ``function`` if it is allowed in the current life-cycle state (``modes``:
  * a set of 1 << mode, of which only the states of the instance's interface count; ``names``: the

@@ -113,7 +113,14 @@ class CompiledLaw:
         self._lib = library.lib
         s = library.structs
         self.law, self.out = s["ControlLaw"](), s["LawOutput"]()
-        self._buffers = _Buffers(x=2 * library.config.n_q, z=4, ref=15, previous=3, integral=3)
+        buffers = _Buffers(x=2 * library.config.n_q, z=4, ref=15, previous=3, integral=3)
+        self._x, self._z, self._previous, self._integral = (buffers.array[n] for n in ("x", "z", "previous", "integral"))
+        self._ref = buffers.array["ref"].reshape(3, 5)
+        # the hot call's arguments, made once: (law, x, z, ref, previous, integral, out)
+        self._arguments = (ctypes.pointer(self.law), *(buffers.pointer[n] for n in ("x", "z", "ref", "previous",
+                                                                                      "integral")),
+                           ctypes.pointer(self.out))
+        self._without_previous = (*self._arguments[:4], None, *self._arguments[5:])
         out = self.out
         self.views = {"u": _view(out.u), "w": _view(out.w), "derivatives": _view(out.derivatives, (3, 3)),
                       "side": _view(out.side), "errors": _view(out.errors, (3, 4))}
@@ -143,14 +150,13 @@ class CompiledLaw:
 
     def evaluate(self, x, z, ref, previous, integral) -> int:
         """``law_evaluate`` into :attr:`out` (read it through :attr:`views`); 0, or -1 (message in out)."""
-        a, p = self._buffers.array, self._buffers.pointer
-        a["x"][:], a["z"][:], a["ref"][:] = x, z, np.ravel(ref)
-        if previous is not None:
-            a["previous"][:] = previous
+        self._x[:], self._z[:], self._ref[:] = x, z, ref
         if integral is not None:
-            a["integral"][:] = integral
-        return self._lib.law_evaluate(self.law, p["x"], p["z"], p["ref"], None if previous is None else p["previous"],
-                                      p["integral"], self.out)
+            self._integral[:] = integral
+        if previous is None:
+            return self._lib.law_evaluate(*self._without_previous)
+        self._previous[:] = previous
+        return self._lib.law_evaluate(*self._arguments)
 
     def consistent_state(self, x, ref) -> np.ndarray:
         """z matched to (x, ref); FloatingPointError when the kernels fail."""
