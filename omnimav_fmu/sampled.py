@@ -189,23 +189,29 @@ class SampledController:
 
 def sampled_controller(option: int, scalars: Mapping[str, float], poles: Sequence[float], integral_action: bool,
                        integral_pole: float) -> SampledController | CompiledController:
-    """The controller FMU's sampled controller for plant ``option`` (C where compiled).
+    """The controller FMU's sampled controller for plant ``option`` (C where compiled, else
+    :func:`python_sampled_controller`).
 
     ValueError naming an invalid parameter: the vehicle's, a pole[i] >= 0, an integral_pole >= 0, a
     nominal model without a usable decoupling matrix at hover.
     """
-    config = ModelConfig(2, 2, option)
-    library = load_library(config)
+    library = load_library(ModelConfig(2, 2, option))
     if library is not None:
         return CompiledController(CompiledLaw.from_poles(library, [scalars[n] for n in SCALAR_PARAMETERS], poles,
                                                          integral_action, integral_pole))
+    return python_sampled_controller(option, scalars, poles, integral_action, integral_pole)
+
+
+def python_sampled_controller(option: int, scalars: Mapping[str, float], poles: Sequence[float],
+                              integral_action: bool, integral_pole: float) -> SampledController:
+    """:func:`sampled_controller` in Python, with the same checks (the reference of ``law_setup``)."""
     params = VehicleParams(2, 2, option, **scalars)
     for i, pole in enumerate(poles, start=1):
         if not pole < 0:
             raise ValueError(f"parameter pole[{i}] must be < 0 (stable error dynamics), got {pole!r}")
     if not integral_pole < 0:
         raise ValueError(f"parameter integral_pole must be < 0 (a stable integral mode), got {integral_pole!r}")
-    law = FeedbackLinearizingController(params, poles, integral_pole if integral_action else None)
+    law = FeedbackLinearizingController(params, poles, integral_pole if integral_action else None, law_in_c=False)
     return SampledController(law)
 
 

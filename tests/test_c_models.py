@@ -31,6 +31,7 @@ from omnimav_fmu.sampled import (
     REFERENCE_PARAMETERS,
     SampledController,
     SampledPlant,
+    python_sampled_controller,
     sampled_controller,
     sampled_plant,
     sampled_reference,
@@ -229,13 +230,7 @@ def python_controller_error(option: int, scalars: dict[str, float], poles: Seque
                             integral_pole: float = DEFAULT_INTEGRAL_POLE) -> str:
     """The ValueError text of the Python reference building the controller FMU's law."""
     with pytest.raises(ValueError) as info:
-        params = VehicleParams(2, 2, option, **scalars)
-        for i, pole in enumerate(poles, start=1):
-            if not pole < 0:
-                raise ValueError(f"parameter pole[{i}] must be < 0 (stable error dynamics), got {pole!r}")
-        if not integral_pole < 0:
-            raise ValueError(f"parameter integral_pole must be < 0 (a stable integral mode), got {integral_pole!r}")
-        FeedbackLinearizingController(params, poles, integral_pole, law_in_c=False)
+        python_sampled_controller(option, scalars, poles, True, integral_pole)
     return str(info.value)
 
 
@@ -254,7 +249,7 @@ def test_the_controllers_checks_name_the_parameter_and_value(option: int, change
     scalars = scalars_of(VehicleParams(option=option), **changes)
     if option == 1 and "a11" in changes:  # the servo's D has no a11 column: both accept it
         sampled_controller(option, scalars, poles, True, pole)
-        FeedbackLinearizingController(VehicleParams(option=option, **changes), poles, pole, law_in_c=False)
+        python_sampled_controller(option, scalars, poles, True, pole)
         return
     with pytest.raises(ValueError) as info:
         sampled_controller(option, scalars, poles, True, pole)

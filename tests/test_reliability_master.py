@@ -170,17 +170,15 @@ def test_missing_fmu_or_ssp_is_a_clear_error(tmp_path):
     assert instance._next_key == created
 
 
-def test_python_traceback_inside_do_step_reaches_the_cli_user(tmp_path):
-    """A finite but absurd disturbance overflows the plant's integrator: the library raises
-    (in the PythonFMU plant; the native one says the same without a Python traceback)."""
+def test_plant_failure_inside_do_step_reaches_the_cli_user(tmp_path):
+    """A finite but absurd disturbance overflows the plant's integrator: the CLI user reads the
+    plant's message naming the step (the same C in both FMU sets), and the rows before it."""
     done = omnimav("simulate", "sim1", "--step", "0.01", "--stop", "0.1", "--set", "plant.d_y=1e300",
                    "--no-plots", "--out", str(tmp_path), "--ssp", str(SSP))
     assert done.returncode == 1
     failed = done.stderr[done.stderr.index("omnimav simulate: run failed"):]
     assert "FMU 'plant' returned Error from fmi2DoStep at t = 0.01 s" in failed
-    assert "Traceback (most recent call last):" in failed
-    assert re.search(r'File ".*integrate\.py", line \d+, in advance', failed), failed
-    assert "FloatingPointError: advance:" in failed
+    assert "failed: the mass matrix could not be factored" in failed, failed
     assert len(read_csv(tmp_path / "sim1.csv").time) == 2  # the rows at t = 0 and 0.01 s
 
 

@@ -159,12 +159,7 @@ class ControllerSlave(TableSlave):
 
     def step(self, t: float, h: float) -> bool:
         warning, error = self.controller.step(self._plant_state(), self._reference(), t, h)
-        if warning:
-            self.warning(warning)
-        if error:
-            self.error(error)
-            return False
-        return True
+        return self.report([warning] if warning else [], error)
 
     def internal_state(self) -> dict[str, Any]:
         return {"z": None} if self.controller is None else self.controller.snapshot()

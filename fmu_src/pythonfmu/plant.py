@@ -152,14 +152,8 @@ class PlantSlave(TableSlave):
         return lambda: self.values[start] if self.plant is None else float(self.plant.x[index])
 
     def step(self, t: float, h: float) -> bool:
-        warnings, error = self.plant.step([self.values[n] for n in self.input_names],
-                                          [self.values[n] for n in names.DISTURBANCES], t, h)
-        for warning in warnings:
-            self.warning(warning)
-        if error:
-            self.error(error)
-            return False
-        return True
+        return self.report(*self.plant.step([self.values[n] for n in self.input_names],
+                                             [self.values[n] for n in names.DISTURBANCES], t, h))
 
     def internal_state(self) -> dict[str, Any]:
         return {"x": None, "clamp_count": 0, "clamped": 0} if self.plant is None else self.plant.snapshot()

@@ -39,9 +39,9 @@ _TYPE_NAMES = {"Real": "a Real", "Integer": "an Integer", "Boolean": "a Boolean"
 _PLACEHOLDER: dict[str, Any] = {"Real": math.nan, "Integer": 0, "Boolean": False}  # returned with fmi2Error
 
 #: Two communication points are the same time when they differ by at most this, relative to
-#: max(1 s, |time|) (slave_core.c SLAVE_TIME_TOLERANCE).
+#: max(1 s, |time|) (generated into the native FMUs' model_table.h as SLAVE_TIME_TOLERANCE).
 TIME_TOLERANCE = 1e-9
-#: Characters of the instance name kept in a message's prefix (slave_core.c NAME_LIMIT).
+#: Characters of the instance name kept in a message's prefix (generated into model_table.h as NAME_LIMIT).
 NAME_LIMIT = 128
 
 
@@ -186,6 +186,14 @@ class TableSlave(Fmi2Slave):
         """Log ``message`` with status fmi2Error: the current FMI call returns fmi2Error."""
         self.errors_logged += 1
         self.log(self._prefix(message), Fmi2Status.error)
+
+    def report(self, warnings: Sequence[str], error: str) -> bool:
+        """Log a model's ``warnings`` and its ``error`` (if not ""); True when there is no error."""
+        for warning in warnings:
+            self.warning(warning)
+        if error:
+            self.error(error)
+        return not error
 
     def warning(self, message: str) -> None:
         """Log ``message`` with status fmi2Warning."""
