@@ -39,9 +39,9 @@ _TYPE_NAMES = {"Real": "a Real", "Integer": "an Integer", "Boolean": "a Boolean"
 _PLACEHOLDER: dict[str, Any] = {"Real": math.nan, "Integer": 0, "Boolean": False}  # returned with fmi2Error
 
 #: Two communication points are the same time when they differ by at most this, relative to
-#: max(1 s, |time|) (slave_core.c SLAVE_TIME_TOLERANCE).
+#: max(1 s, |time|) (generated into the native FMUs' model_table.h as SLAVE_TIME_TOLERANCE).
 TIME_TOLERANCE = 1e-9
-#: Characters of the instance name kept in a message's prefix (slave_core.c NAME_LIMIT).
+#: Characters of the instance name kept in a message's prefix (generated into model_table.h as NAME_LIMIT).
 NAME_LIMIT = 128
 
 
@@ -119,6 +119,10 @@ class Var:
         return "exact" if self.initial_from is None else "calculated"
 
 
+class ModelFailure(Exception):
+    """A model's failure with its own complete message (logged as it is, without a traceback)."""
+
+
 def is_finite_number(value: Any) -> bool:
     """True for a finite real number."""
     try:
@@ -183,6 +187,14 @@ class TableSlave(Fmi2Slave):
         self.errors_logged += 1
         self.log(self._prefix(message), Fmi2Status.error)
 
+    def report(self, warnings: Sequence[str], error: str) -> bool:
+        """Log a model's ``warnings`` and its ``error`` (if not ""); True when there is no error."""
+        for warning in warnings:
+            self.warning(warning)
+        if error:
+            self.error(error)
+        return not error
+
     def warning(self, message: str) -> None:
         """Log ``message`` with status fmi2Warning."""
         self.log(self._prefix(message), Fmi2Status.warning)
@@ -237,10 +249,12 @@ class TableSlave(Fmi2Slave):
         def read() -> Any:
             try:
                 return reader()
+            except ModelFailure as exc:
+                self.error(f"cannot compute output {name}: {exc}")
             except Exception as exc:  # noqa: BLE001  (reported to the host, never raised into PythonFMU)
                 self.error(f"cannot compute output {name}: {exc!r}\n{traceback.format_exc().rstrip()}")
-                var = self.table[name]
-                return math.nan if var.type == "Real" else var.start
+            var = self.table[name]
+            return math.nan if var.type == "Real" else var.start
 
         return read
 
@@ -296,6 +310,8 @@ class TableSlave(Fmi2Slave):
             self.built_from = self.parameter_values()
         except ValueError as exc:
             self.error(f"invalid parameter: {exc}")
+        except ModelFailure as exc:
+            self.error(str(exc))
         except Exception as exc:  # noqa: BLE001
             self.error(f"initialisation failed: {exc!r}\n{traceback.format_exc().rstrip()}")
 
