@@ -96,8 +96,8 @@ class StudyConfig:
     scenario
         Parameter set of the SSP to run (``circle``: r = 1 m about (5, 5), theta = 0.5 t, phi_d = 0).
     step
-        Communication step h [s]. Default 10 ms: a 3-lap probe takes ~0.14 s on the native FMUs
-        (~0.7 s PythonFMU), so a 1000-sample study takes ~72 s on 2 workers; the nominal final-lap error is 1.2 mm at
+        Communication step h [s]. Default 10 ms: a 3-lap probe takes ~0.04 s on the native FMUs with
+        the default ``max_step`` (~0.7 s PythonFMU); the nominal final-lap error is 1.2 mm at
         10 ms and 0.6 mm at 5 ms (first order in h: the controller's outputs are held over the step).
     laps
         Horizon in laps of the circle (>= 2: the growth test compares the last two). Default 3:
