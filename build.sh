@@ -44,3 +44,6 @@ fi
 # The master's compiled stepping loop (harness/cosim/compiled_loop.c), cached under its source's hash:
 # compiled here so that no run pays for it (a run compiles it itself if it is missing).
 .venv/bin/python -m harness.cosim.compiled_loop > /dev/null
+# The project's bytecode, written here so that no run compiles it (PYTHONDONTWRITEBYTECODE environments
+# would otherwise compile every module again in every process).
+.venv/bin/python -m compileall -q omnimav_fmu fmu_src harness > /dev/null
