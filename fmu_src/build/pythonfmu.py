@@ -143,6 +143,8 @@ def slave_script(spec: FmuSpec) -> str:
     """Source of the slave script PythonFMU loads (its class must read ``class X(Fmi2Slave):``)."""
     lines = [
         f'"""Slave script of {spec.model}.fmu, written by fmu_src.build.pythonfmu: the code is in {spec.bundle}/."""',
+        "import ctypes",
+        "",
         "# PythonFMU's loader looks for 'class <Name>(Fmi2Slave):', hence the alias.",
         f"from {spec.bundle}.fmu.{spec.module} import {spec.base} as Fmi2Slave",
         "",
@@ -158,6 +160,10 @@ def slave_script(spec: FmuSpec) -> str:
         "    def __init__(self, **kwargs):",
         "        # Defined here on purpose: with an inherited __init__, PythonFMU 0.7 crashes (SIGSEGV)",
         "        # on the second fmi2Instantiate in a process (measured).",
+        "        # PythonFMU 0.7 drops a reference to this module's namespace that it does not own at every",
+        "        # fmi2Instantiate (issue #228): the second instance in a process freed it, and the heap was",
+        "        # found corrupt when the process exited. Each instance takes that reference back.",
+        "        ctypes.pythonapi.Py_IncRef(ctypes.py_object(globals()))",
         "        super().__init__(**kwargs)",
     ]
     return "\n".join(lines) + "\n"
