@@ -12,12 +12,13 @@
    skips it), cluster start-up, the worst cases' replay and Fig. 4 included, on the ranges of
    the committed final-lap Table I (``docs/results/paper-law/table1.csv``): the target is <= 25 s.
 
-First the floor: the CPU time of each FMU's doStep alone at the study's step, and what a probe
-and 1000 probes on 2 workers spend inside the FMUs at least, whatever the master does.
+First the floor: the CPU time of the nominal probe run by the plain C host (``c_host/``, the
+least a host can do: the same FMUs' functions called directly, the master's exchange plan), and
+what 1000 probes on 2 workers need at least, whatever the master and Dask do.
 
 Usage::
 
-    .venv/bin/python benchmarks/bench_studies.py                 # default horizon (3 laps, h = 10 ms)
+    .venv/bin/python benchmarks/bench_studies.py --skip-growth   # default horizon (3 laps, h = 10 ms)
     .venv/bin/python benchmarks/bench_studies.py --batch 24 --sizes 10 100 1000
     .venv/bin/python benchmarks/bench_studies.py --json results/bench_studies.json
 
@@ -37,8 +38,10 @@ import tempfile
 import time
 from pathlib import Path
 
-from bench_cosim import do_step_alone
-from harness.cosim.master import load_system
+from bench_c_host import binaries
+from c_host.build import build_host
+from c_host.plan import write_plan
+from harness.cosim.options import RunOptions
 from harness.robustness import core, montecarlo
 from harness.robustness.cluster import TaskRunner, open_client
 
@@ -93,15 +96,23 @@ def throughput(workers: int, batch: int, config: core.StudyConfig, seed: int = 1
             "errors": errors, "worker_cpu_per_probe": worker_cpu / batch, "client_cpu_per_probe": own / batch}
 
 
-def fmu_floor(config: core.StudyConfig) -> tuple[dict[str, float], float]:
-    """CPU microseconds per communication step of each FMU of the probe's SSP alone (set an input,
-    doStep at the study's step), and the probe's FMU time [s] they add up to."""
-    values = config.parameters()
-    per_step = {name: do_step_alone(Path(fmu).stem, config.step, 2000, clock=time.process_time,
-                                    parameters={k.split(".", 1)[1]: v for k, v in values.items()
-                                                if k.split(".", 1)[0] == name})
-                for name, fmu in load_system(config.ssp).components.items()}
-    return per_step, sum(per_step.values()) * 1e-6 * round(config.stop_time / config.step)
+def c_host_floor(config: core.StudyConfig, repeat: int = 3) -> float:
+    """CPU time [s] (best of ``repeat``) of the plain C host's whole process running the nominal probe
+    of ``config`` on the native FMUs (loading them included; no CSV)."""
+    options = RunOptions(stop_time=config.stop_time, step_size=config.step, parameter_set=config.scenario,
+                         parameters=config.parameters())
+    with tempfile.TemporaryDirectory(prefix="bench-studies-host-") as tmp:
+        work = Path(tmp)
+        host, libs = build_host(work / "host"), binaries(work)
+        plan = write_plan(config.ssp, options, work / "probe.plan")
+        command = [str(host), "run", str(plan), repr(config.step), repr(config.stop_time), "-", *map(str, libs)]
+        cpu = []
+        for _ in range(repeat):
+            before = resource.getrusage(resource.RUSAGE_CHILDREN)
+            subprocess.run(command, check=True, capture_output=True)
+            after = resource.getrusage(resource.RUSAGE_CHILDREN)
+            cpu.append(after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime)
+        return min(cpu)
 
 
 def growth(sizes: list[int], config: core.StudyConfig, workers: int | None) -> list[dict]:
@@ -141,8 +152,8 @@ def command(samples: int, workers: int | None) -> dict:
 def main(argv: list[str] | None = None) -> int:
     """Run both measurements and print them (and write JSON if asked)."""
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--batch", type=int, default=160, help="samples of the throughput batch (default 160)")
-    p.add_argument("--repeat", type=int, default=2, help="alternated repetitions of each cluster size; the best counts")
+    p.add_argument("--batch", type=int, default=240, help="samples of the throughput batch (default 240)")
+    p.add_argument("--repeat", type=int, default=4, help="alternated repetitions of each cluster size; the best counts")
     p.add_argument("--sizes", type=int, nargs="+", default=[10, 30, 100], help="Monte Carlo sizes (default 10 30 100)")
     p.add_argument("--laps", type=int, default=core.StudyConfig.laps)
     p.add_argument("--step", type=float, default=core.StudyConfig.step)
@@ -161,9 +172,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"whole 'omnimav robustness montecarlo --samples {whole['samples']}' process: {whole['wall']:.1f} s "
               f"(target <= 25 s; load average {whole['load_before']:.2f} before, {whole['load_after']:.2f} after)",
               flush=True)
-    per_step, floor = fmu_floor(config)
-    print("  the FMUs alone, CPU per communication step: " + ", ".join(f"{k} {v:.1f} us" for k, v in per_step.items())
-          + f"; a probe's FMU work {floor * 1e3:.0f} ms, 1000 probes on 2 workers >= {1000 * floor / 2:.0f} s", flush=True)
+    floor = c_host_floor(config)
+    print(f"  the floor: the nominal probe in the plain C host, CPU {floor * 1e3:.1f} ms (the whole process, no CSV); "
+          f"1000 probes on 2 workers >= {1000 * floor / 2:.1f} s", flush=True)
     runs: dict[int, list[dict]] = {1: [], 2: []}
     for _ in range(args.repeat):  # alternated, so a change of the machine's load hits both alike
         for workers in (1, 2):
@@ -177,7 +188,9 @@ def main(argv: list[str] | None = None) -> int:
     one = max(runs[1], key=lambda r: r["throughput"])
     two = max(runs[2], key=lambda r: r["throughput"])
     ratio = two["throughput"] / one["throughput"]
-    print(f"  speed-up 2 vs 1 workers (best of {args.repeat} each): {ratio:.2f}x (target >= 1.8x); "
+    pairs = sorted(b["throughput"] / a["throughput"] for a, b in zip(runs[1], runs[2]))
+    print(f"  speed-up 2 vs 1 workers (best of {args.repeat} each): {ratio:.2f}x (target >= 1.8x; the ratios of "
+          f"the {len(pairs)} pairs measured one after the other: {', '.join(f'{r:.2f}' for r in pairs)}); "
           f"1000 samples at this rate on 2 workers: {1000 / two['throughput']:.0f} s (target <= 25 s)", flush=True)
     cpu = min(r["worker_cpu_per_probe"] + r["client_cpu_per_probe"] for r in runs[2])
     print(f"  CPU a probe on 2 workers, all processes (least of {args.repeat}): {cpu * 1e3:.1f} ms: 1000 samples need "

@@ -6,7 +6,8 @@
  *       fixed communication step STEP up to STOP, loading component i from BINARY i (a .so,
  *       .dll or .dylib, in the plan's component order), and write every recorded output at
  *       every communication point to the CSV file OUT ("time" then one column per output,
- *       %.17g, as harness.cosim.results.Result.to_csv writes it).
+ *       %.17g, as harness.cosim.results.Result.to_csv writes it); OUT "-" writes nothing (a
+ *       benchmark's floor: the stepping and the exchanges alone).
  *   cosim_host badcalls BINARY GUID RESOURCES REAL_INPUT_VR
  *       Make bad calls on one FMU and print, one line per call, "call<TAB>status<TAB>message"
  *       (the status the call returned and the last message the FMU logged during it).
@@ -399,22 +400,25 @@ static int run(int argc, char **argv)
     exchange(fmus, &plan, row, start);
     for (int i = 0; i < plan.n_components; ++i)
         check(&fmus[i], "fmi2ExitInitializationMode", start, fmus[i].exit_initialization(fmus[i].instance));
-    FILE *out = fopen(argv[5], "wb");
-    if (out == NULL) fail("cannot write %s", argv[5]);
-    fputs("time", out);
-    for (int i = 0; i < plan.n_columns; ++i) fprintf(out, ",%s", plan.columns[i]);
-    fputs("\r\n", out);
+    FILE *out = NULL;
+    if (strcmp(argv[5], "-") != 0) {
+        out = fopen(argv[5], "wb");
+        if (out == NULL) fail("cannot write %s", argv[5]);
+        fputs("time", out);
+        for (int i = 0; i < plan.n_columns; ++i) fprintf(out, ",%s", plan.columns[i]);
+        fputs("\r\n", out);
+    }
     for (int k = 0; k <= n_steps; ++k) {
         double t = time_at(k, n_steps, start, step, stop);
         exchange(fmus, &plan, row, t);
         for (int i = 0; i < plan.n_extra; ++i) get_batch(fmus, &plan.extras[i], row, t);
-        write_row(out, t, row, plan.n_columns);
+        if (out != NULL) write_row(out, t, row, plan.n_columns);
         if (k == n_steps) break;
         double h = time_at(k + 1, n_steps, start, step, stop) - t;
         for (int i = 0; i < plan.n_components; ++i)
             check(&fmus[i], "fmi2DoStep", t, fmus[i].do_step(fmus[i].instance, t, h, fmi2True));
     }
-    fclose(out);
+    if (out != NULL) fclose(out);
     for (int i = 0; i < plan.n_components; ++i) {
         check(&fmus[i], "fmi2Terminate", stop, fmus[i].terminate(fmus[i].instance));
         fmus[i].free_instance(fmus[i].instance);

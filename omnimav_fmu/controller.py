@@ -317,10 +317,7 @@ class FeedbackLinearizingController:
     def _compiled_evaluate(self, x: ArrayLike, z: ArrayLike, ref: np.ndarray, previous: tuple[float, float, float] | None,
                            integral: ArrayLike | None) -> ControllerOutput:
         """:meth:`evaluate` by the C law."""
-        law = self.compiled
-        if law.evaluate(x, z, ref, previous, integral if self.integral_pole is not None else None):
-            raise FloatingPointError(law.out.message.decode())
-        v, out = law.views, law.out
+        v, out = self.compiled.evaluate(x, z, ref, previous, integral if self.integral_pole is not None else None)
         return ControllerOutput(v["u"].copy(), v["w"].copy(), v["derivatives"].copy(), out.condition,
                                 bool(out.singular), out.message.decode(), tuple(v["side"].tolist()), v["errors"].copy())
 

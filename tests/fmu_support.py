@@ -29,7 +29,6 @@ from fmpy.fmi2 import (
 )
 from fmpy.fmi3 import FMU3Model, FMU3Slave
 
-from harness.cosim import pythonfmu_guard
 
 ROOT = Path(__file__).resolve().parents[1]
 DIST = ROOT / "dist"
@@ -149,9 +148,6 @@ class Instance:
             self.callbacks.logger = self._logger
             self.callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
             self.callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-            # PythonFMU 0.7 over-decrefs the slave module's dict per instantiation: without this, a
-            # process that instantiates FMUs repeatedly corrupts its heap (harness.cosim.pythonfmu_guard)
-            pythonfmu_guard.prepare(_unzipped(name))
             self.slave.instantiate(callbacks=self.callbacks, loggingOn=logging_on)
         self.time = 0.0
 

@@ -25,6 +25,7 @@ from omnimav_fmu.controller import (
     design_gains,
 )
 from omnimav_fmu.kernels.compiled import load_library
+from omnimav_fmu.kernels.models import CompiledPlant
 from omnimav_fmu.params import VehicleParams
 from omnimav_fmu.reference import Reference
 from omnimav_fmu.sampled import (
@@ -303,7 +304,7 @@ def test_sampled_plant_matches_its_python_reference() -> None:
     x0 = np.concatenate((q, np.zeros(5)))
     c = sampled_plant(config, scalars_of(params), 1e-3, x0)
     python = SampledPlant(params, 1e-3, x0)
-    assert isinstance(c, type(c)) and not isinstance(c, SampledPlant)
+    assert isinstance(c, CompiledPlant)  # the C, not the Python fallback
     for k, command in enumerate([(-1.0, 44.0, 0.3), (-2.0, 44.0, 0.3), (44.0, 44.0, 0.0), (44.0, -3.0, 0.0)]):
         (cw, ce), (pw, pe) = c.step(command, (0.1, 0.0, 0.0), 0.01 * k, 0.01), python.step(command, (0.1, 0.0, 0.0),
                                                                                            0.01 * k, 0.01)

@@ -9,7 +9,7 @@ from pathlib import Path
 import fmpy
 import pytest
 
-from harness.cosim import pythonfmu_guard
+from harness.cosim import extraction
 
 DIST = Path(__file__).resolve().parents[1] / "dist"
 
@@ -24,20 +24,20 @@ def test_only_this_platforms_binary_and_no_sources_are_extracted_once_per_versio
     shutil.copy(DIST / "OmniMavPlantNative.fmu", fmu)
     members = set(zipfile.ZipFile(fmu).namelist())
     assert any(m.startswith("binaries/win64/") for m in members) and any(m.startswith("sources/") for m in members)
-    first = pythonfmu_guard.extracted(fmu)
+    first = extraction.extracted(fmu)
     own = {m for m in members if m.startswith(f"binaries/{fmpy.platform}/")}
     assert own and _files(first) == own | {"modelDescription.xml"}
-    assert pythonfmu_guard.extracted(fmu) == first  # cached
+    assert extraction.extracted(fmu) == first  # cached
     with zipfile.ZipFile(fmu, "a") as zf:  # the FMU changes: another file version
         zf.writestr("resources/extra.txt", "x")
     os.utime(fmu, ns=(0, os.stat(fmu).st_mtime_ns + 1))
-    second = pythonfmu_guard.extracted(fmu)
+    second = extraction.extracted(fmu)
     assert second != first and "resources/extra.txt" in _files(second)
 
 
 @pytest.mark.skipif(not (DIST / "OmniMavPlant.fmu").is_file(), reason="run ./build.sh first")
 def test_a_pythonfmu_fmu_keeps_its_resources():
-    directory = pythonfmu_guard.extracted(DIST / "OmniMavPlant.fmu")
+    directory = extraction.extracted(DIST / "OmniMavPlant.fmu")
     names = _files(directory)
     assert "resources/slavemodule.txt" in names and any(n.startswith(f"binaries/{fmpy.platform}/") for n in names)
     assert not any(n.startswith("binaries/") and not n.startswith(f"binaries/{fmpy.platform}/") for n in names)

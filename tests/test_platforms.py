@@ -217,7 +217,9 @@ def launcher(platform: Platform) -> tuple[list[str], dict[str, str]]:
     """The command prefix and environment that run ``platform``'s executables here."""
     environment = dict(os.environ)
     if platform is WIN64:
-        # a prefix of the tests' own (wine creates it on first use: ~30 s, 0.7 GB), kept between runs
+        # a prefix of the tests' own (wine creates it on first use: ~30 s, 0.7 GB), kept between runs;
+        # wine makes the prefix's folder but not its parents (a new machine has no ~/.cache/omnimav-fmu)
+        WINE_PREFIX.parent.mkdir(parents=True, exist_ok=True)
         environment.update(WINEPREFIX=str(WINE_PREFIX), WINEDEBUG="-all", DISPLAY="")
         return [wine()], environment
     if platform is AARCH64_LINUX:

@@ -105,6 +105,7 @@ class ControllerSlave(TableSlave):
         self.reference_names = names.reference_names()
         self.output_names = config.input_names()
         self.controller = None  # the sampled controller, once initialised
+        self._provisional = None  # before initialisation: the one of the parameters and inputs as set
 
     def _build(self):
         """The sampled controller of the parameters as set (ValueError naming an invalid one)."""
@@ -119,11 +120,22 @@ class ControllerSlave(TableSlave):
         error = controller.start(self._plant_state(), self._reference())
         if error:
             raise ModelFailure(error)
-        self.controller = controller
+        self.controller, self._provisional = controller, None
 
     def changed(self, name: str) -> None:
         if self.controller is not None:
             self.controller.invalidate()
+        else:
+            self._provisional = None
+
+    def _current(self):
+        """The controller once initialised; before, a provisional one of the parameters as set
+        (built at the first read, kept until a value is set)."""
+        if self.controller is not None:
+            return self.controller
+        if self._provisional is None:
+            self._provisional = self._build()
+        return self._provisional
 
     def _plant_state(self) -> np.ndarray:
         return np.array([self.values[n] for n in self.state_names])
@@ -134,7 +146,7 @@ class ControllerSlave(TableSlave):
     def evaluation(self):
         """The law's output at the inputs now set and the current z (evaluated once per change;
         before initialisation, of a provisional controller of the parameters as set)."""
-        controller = self.controller if self.controller is not None else self._build()
+        controller = self._current()
         warning, error = controller.evaluate(self._plant_state(), self._reference(), self.time)
         if warning:
             # logged when first computed, so a master that reads `singular` can quote it
@@ -150,7 +162,7 @@ class ControllerSlave(TableSlave):
         outputs = ModelConfig(2, 2, self.OPTION).input_names()  # called while the table is registered
         if name in outputs[:2]:
             index = outputs.index(name)
-            return lambda: float((self.controller if self.controller is not None else self._build()).z[index])
+            return lambda: float(self._current().z[index])
         if name == "condition":
             return lambda: float(self.evaluation().condition)
         if name == "singular":
@@ -166,7 +178,7 @@ class ControllerSlave(TableSlave):
 
     def restore_internal_state(self, state: dict[str, Any]) -> None:
         if state["z"] is None:
-            self.controller = None
+            self.controller = self._provisional = None
             return
         for key, size in (("z", 4), ("integral", 3)):
             values = np.array(state[key], dtype=float)

@@ -37,7 +37,7 @@ from fmpy.fmi3 import (
     fmi3ValueReference,
 )
 
-from . import pythonfmu_guard
+from . import extraction
 from .fmu_info import FmuInfo
 
 STATUS_LABELS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
@@ -161,7 +161,7 @@ class FmuInstance:
         self.time = 0.0
         self._start_time, self._stop_time = 0.0, None
         self.last_message = ""
-        self._unzipdir = pythonfmu_guard.extracted(info.path)
+        self._unzipdir = extraction.extracted(info.path)
         md = info.model_description
         self.fmu = self.api.slave(
             guid=md.guid,
@@ -175,7 +175,6 @@ class FmuInstance:
         self.failed_status = 0
         instantiate = self._instantiate_fmi3 if self.api.prefix == "fmi3" else self._instantiate_fmi2
         try:
-            pythonfmu_guard.prepare(self._unzipdir)
             instantiate(logging_on)
         except Exception as exc:
             self.free()
@@ -289,7 +288,7 @@ class FmuInstance:
 
     def free(self) -> None:
         """Terminate (if initialised), free the instance and unload the library (the extracted FMU
-        is kept for the next instance, see :mod:`harness.cosim.pythonfmu_guard`)."""
+        is kept for the next instance, see :mod:`harness.cosim.extraction`)."""
         try:
             if self._instantiated:
                 if self._initialised and self.failed_status < 3:  # FMI 2.0: terminate in step mode, not after Error

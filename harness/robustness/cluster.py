@@ -29,10 +29,20 @@ log = logging.getLogger("harness.robustness")
 #: Dask retries of a failed probe before it is recorded as failed.
 DEFAULT_RETRIES = 2
 
-#: Config of the LocalCluster's workers: no statistical profiler. It samples every thread's stack
-#: every 10 ms for the dashboard, taking the interpreter lock from the probe each time; measured
-#: (1 worker, 200 probes): 16.2 s with it, 12.2 s without.
-WORKER_CONFIG = {"distributed.worker.profile.enabled": False}
+#: Config of the LocalCluster (its scheduler, nannies and workers):
+#:
+#: * no statistical profiler: it samples every thread's stack every 10 ms for the dashboard, taking
+#:   the interpreter lock from the probe each time; measured (1 worker, 200 probes): 16.2 s with
+#:   it, 12.2 s without;
+#: * the event loops' tick (a check for a blocked loop, default every 20 ms), the system monitor
+#:   (default 500 ms) and the nannies' memory monitor (default 100 ms) less often: five processes
+#:   woke 50 times a second on two cores shared with the probes. Measured
+#:   (``benchmarks/bench_studies.py``): the client and scheduler's CPU per probe 1.2-2.0 ms with
+#:   the defaults, 0.8-0.9 ms with these; a worker's memory limit is still checked every second.
+CLUSTER_CONFIG = {"distributed.worker.profile.enabled": False,
+                  "distributed.admin.tick.interval": "500ms",
+                  "distributed.admin.system-monitor.interval": "2s",
+                  "distributed.worker.memory.monitor-interval": "1s"}
 
 
 def default_workers() -> int:
@@ -87,7 +97,7 @@ def open_client(workers: int | None = None, scheduler: str | None = None, ssp: s
         client = Client(scheduler)
     else:
         n = workers if workers is not None else default_workers()
-        with dask.config.set(WORKER_CONFIG):  # the nannies hand this config to their workers
+        with dask.config.set(CLUSTER_CONFIG):  # the nannies hand this config to their workers
             cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
                                    silence_logs=logging.WARNING if quiet else logging.INFO)
         client = Client(cluster)

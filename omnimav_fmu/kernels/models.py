@@ -102,6 +102,36 @@ class CompiledReference:
         return self._view.copy()
 
 
+class _LawCall:
+    """The buffers of ``law_evaluate``'s arguments and its output, made once per law that is evaluated."""
+
+    def __init__(self, law: "CompiledLaw") -> None:
+        library = law.library
+        self._lib = library.lib
+        self.out = library.structs["LawOutput"]()
+        buffers = _Buffers(x=2 * library.config.n_q, z=4, ref=15, previous=3, integral=3)
+        self._x, self._z, self._previous, self._integral = (buffers.array[n] for n in ("x", "z", "previous", "integral"))
+        self._ref = buffers.array["ref"].reshape(3, 5)
+        # the hot call's arguments, made once: (law, x, z, ref, previous, integral, out)
+        self._arguments = (ctypes.pointer(law.law), *(buffers.pointer[n] for n in ("x", "z", "ref", "previous",
+                                                                                     "integral")),
+                           ctypes.pointer(self.out))
+        self._without_previous = (*self._arguments[:4], None, *self._arguments[5:])
+        out = self.out
+        self.views = {"u": _view(out.u), "w": _view(out.w), "derivatives": _view(out.derivatives, (3, 3)),
+                      "side": _view(out.side), "errors": _view(out.errors, (3, 4))}
+
+    def __call__(self, x, z, ref, previous, integral) -> int:
+        """``law_evaluate`` into :attr:`out`; 0, or -1 (message in out)."""
+        self._x[:], self._z[:], self._ref[:] = x, z, ref
+        if integral is not None:
+            self._integral[:] = integral
+        if previous is None:
+            return self._lib.law_evaluate(*self._without_previous)
+        self._previous[:] = previous
+        return self._lib.law_evaluate(*self._arguments)
+
+
 class CompiledLaw:
     """The control law in C, built from gains (``law_build``) or from the FMU's parameters (``law_setup``).
 
@@ -111,52 +141,41 @@ class CompiledLaw:
     def __init__(self, library: KernelLibrary) -> None:
         self.library = library
         self._lib = library.lib
-        s = library.structs
-        self.law, self.out = s["ControlLaw"](), s["LawOutput"]()
-        buffers = _Buffers(x=2 * library.config.n_q, z=4, ref=15, previous=3, integral=3)
-        self._x, self._z, self._previous, self._integral = (buffers.array[n] for n in ("x", "z", "previous", "integral"))
-        self._ref = buffers.array["ref"].reshape(3, 5)
-        # the hot call's arguments, made once: (law, x, z, ref, previous, integral, out)
-        self._arguments = (ctypes.pointer(self.law), *(buffers.pointer[n] for n in ("x", "z", "ref", "previous",
-                                                                                      "integral")),
-                           ctypes.pointer(self.out))
-        self._without_previous = (*self._arguments[:4], None, *self._arguments[5:])
-        out = self.out
-        self.views = {"u": _view(out.u), "w": _view(out.w), "derivatives": _view(out.derivatives, (3, 3)),
-                      "side": _view(out.side), "errors": _view(out.errors, (3, 4))}
+        self.law = library.structs["ControlLaw"]()
+        self._call: _LawCall | None = None
+
+    @classmethod
+    def _built(cls, library: KernelLibrary, build: str, *arguments) -> "CompiledLaw":
+        """The law the C function ``build`` fills from ``arguments``; ValueError with its message."""
+        self = cls(library)
+        message = message_buffer()
+        if getattr(self._lib, build)(self.law, *arguments, message, MESSAGE_SIZE):
+            raise ValueError(text(message))
+        return self
 
     @classmethod
     def from_gains(cls, library: KernelLibrary, p: Sequence[float], gains: Sequence[float],
                    law_gains: Sequence[float], integral_action: bool) -> "CompiledLaw":
         """The law of the kernel parameter vector ``p`` of checked parameters and computed gains
         (FeedbackLinearizingController)."""
-        self = cls(library)
-        message = message_buffer()
-        if self._lib.law_build(self.law, doubles(p), doubles(gains), doubles(law_gains), int(integral_action),
-                               message, MESSAGE_SIZE):
-            raise ValueError(text(message))
-        return self
+        return cls._built(library, "law_build", doubles(p), doubles(gains), doubles(law_gains), int(integral_action))
 
     @classmethod
     def from_poles(cls, library: KernelLibrary, scalars: Sequence[float], poles: Sequence[float],
                    integral_action: bool, integral_pole: float) -> "CompiledLaw":
         """The law of the controller FMU's parameters, checked as the FMU checks them."""
-        self = cls(library)
-        message = message_buffer()
-        if self._lib.law_setup(self.law, doubles(scalars), doubles(poles), int(integral_action), float(integral_pole),
-                               message, MESSAGE_SIZE):
-            raise ValueError(text(message))
-        return self
+        return cls._built(library, "law_setup", doubles(scalars), doubles(poles), int(integral_action),
+                          float(integral_pole))
 
-    def evaluate(self, x, z, ref, previous, integral) -> int:
-        """``law_evaluate`` into :attr:`out` (read it through :attr:`views`); 0, or -1 (message in out)."""
-        self._x[:], self._z[:], self._ref[:] = x, z, ref
-        if integral is not None:
-            self._integral[:] = integral
-        if previous is None:
-            return self._lib.law_evaluate(*self._without_previous)
-        self._previous[:] = previous
-        return self._lib.law_evaluate(*self._arguments)
+    def evaluate(self, x, z, ref, previous, integral) -> tuple[dict[str, np.ndarray], object]:
+        """``law_evaluate``: (views of the output's arrays u, w, derivatives, side, errors; the LawOutput),
+        valid until the next call; FloatingPointError with the C message when the law fails."""
+        if self._call is None:
+            self._call = _LawCall(self)
+        call = self._call
+        if call(x, z, ref, previous, integral):
+            raise FloatingPointError(call.out.message.decode())
+        return call.views, call.out
 
     def consistent_state(self, x, ref) -> np.ndarray:
         """z matched to (x, ref); FloatingPointError when the kernels fail."""
@@ -226,7 +245,7 @@ class CompiledController:
         self.state.current = 0
 
     def evaluate(self, x, ref, t: float) -> tuple[str, str]:
-        """``controller_evaluate``: (warning, error); the result in :attr:`CompiledLaw.views` of the state's out."""
+        """``controller_evaluate``: (warning, error); the result in :attr:`out`."""
         if self.state.current:
             return "", ""
         self._lib.controller_evaluate(self.law.law, self.state, *self._inputs(x, ref), t, self._warning, self._error,
