@@ -5,7 +5,8 @@
    >= 1.8. Cluster start-up and FMU loading are left out (each cluster is warmed up first:
    every worker loads the FMUs once through the FmuCache plugin and runs one probe). The two
    sizes are measured ``--repeat`` times, alternated, and the best throughput of each counts
-   (other processes sharing the cores only ever slow a measurement down).
+   (other processes sharing the cores only ever slow a measurement down). The anchor: the same
+   samples shared by 1 and by 2 plain processes started together, without Dask.
 2. Growth of a Monte Carlo study's wall time with its number of samples (default 10, 30, 100;
    ``--sizes 10 100 1000`` for the full range), on one cluster, each study from scratch.
 3. The whole ``omnimav robustness montecarlo --samples 1000`` process (``--command-samples``; 0
@@ -29,6 +30,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import multiprocessing
 import os
 import resource
 import shutil
@@ -36,6 +38,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from bench_c_host import binaries
@@ -96,6 +99,28 @@ def throughput(workers: int, batch: int, config: core.StudyConfig, seed: int = 1
             "errors": errors, "worker_cpu_per_probe": worker_cpu / batch, "client_cpu_per_probe": own / batch}
 
 
+def _probe_share(config: core.StudyConfig, first: int, count: int, barrier) -> float:
+    """In a plain process: one warm-up probe, wait for the others at ``barrier``, then the wall time [s]
+    of ``count`` samples' probes from sample ``first`` on."""
+    core.simulate(config, {})
+    barrier.wait()
+    start = time.perf_counter()
+    for i in range(first, first + count):
+        core.simulate(config, montecarlo.sample_deltas(RANGES, 11, i))
+    return time.perf_counter() - start
+
+
+def without_dask(processes: int, batch: int, config: core.StudyConfig) -> float:
+    """Probes per second of ``batch`` samples shared by ``processes`` plain processes started together,
+    no Dask (the anchor of the 1-vs-2 scaling: what the machine gives two independent processes)."""
+    share = batch // processes
+    with multiprocessing.Manager() as manager, ProcessPoolExecutor(processes) as pool:
+        barrier = manager.Barrier(processes)
+        walls = list(pool.map(_probe_share, [config] * processes, range(0, batch, share), [share] * processes,
+                              [barrier] * processes))
+    return share * processes / max(walls)
+
+
 def c_host_floor(config: core.StudyConfig, repeat: int = 3) -> float:
     """CPU time [s] (best of ``repeat``) of the plain C host's whole process running the nominal probe
     of ``config`` on the native FMUs (loading them included; no CSV)."""
@@ -152,8 +177,9 @@ def command(samples: int, workers: int | None) -> dict:
 def main(argv: list[str] | None = None) -> int:
     """Run both measurements and print them (and write JSON if asked)."""
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--batch", type=int, default=240, help="samples of the throughput batch (default 240)")
-    p.add_argument("--repeat", type=int, default=4, help="alternated repetitions of each cluster size; the best counts")
+    p.add_argument("--batch", type=int, default=400, help="samples of the throughput batch (default 400: the last "
+                   "tasks, of 10 samples each as in a study, finish within 2-4 %% of the run)")
+    p.add_argument("--repeat", type=int, default=3, help="alternated repetitions of each cluster size; the best counts")
     p.add_argument("--sizes", type=int, nargs="+", default=[10, 30, 100], help="Monte Carlo sizes (default 10 30 100)")
     p.add_argument("--laps", type=int, default=core.StudyConfig.laps)
     p.add_argument("--step", type=float, default=core.StudyConfig.step)
@@ -192,10 +218,19 @@ def main(argv: list[str] | None = None) -> int:
     print(f"  speed-up 2 vs 1 workers (best of {args.repeat} each): {ratio:.2f}x (target >= 1.8x; the ratios of "
           f"the {len(pairs)} pairs measured one after the other: {', '.join(f'{r:.2f}' for r in pairs)}); "
           f"1000 samples at this rate on 2 workers: {1000 / two['throughput']:.0f} s (target <= 25 s)", flush=True)
+    plain = {n: [] for n in (1, 2)}
+    for _ in range(args.repeat):
+        for n in (1, 2):
+            plain[n].append(without_dask(n, args.batch, config))
+    plain_pairs = sorted(b / a for a, b in zip(plain[1], plain[2]))
+    print(f"  without Dask, the same samples in 1 and in 2 plain processes: best {max(plain[1]):.2f} and "
+          f"{max(plain[2]):.2f} probes/s, {max(plain[2]) / max(plain[1]):.2f}x (the {len(plain_pairs)} pairs: "
+          f"{', '.join(f'{r:.2f}' for r in plain_pairs)}): what two cores give two independent processes here", flush=True)
     cpu = min(r["worker_cpu_per_probe"] + r["client_cpu_per_probe"] for r in runs[2])
     print(f"  CPU a probe on 2 workers, all processes (least of {args.repeat}): {cpu * 1e3:.1f} ms: 1000 samples need "
           f"{1000 * cpu / 2:.1f} s of two idle cores besides start-up and the worst cases' replay", flush=True)
-    report = {"config": config.to_dict(), "throughput": runs[1] + runs[2], "ratio": ratio}
+    report = {"config": config.to_dict(), "throughput": runs[1] + runs[2], "ratio": ratio,
+              "without_dask": {str(n): v for n, v in plain.items()}}
     if args.command_samples:
         report["command"] = whole
     if not args.skip_growth:
