@@ -41,6 +41,11 @@ def test_worst_case_resimulated_alone_gives_the_saved_errors(client, tmp_path):
     result = montecarlo.run_montecarlo(client, CONFIG, RANGES, 6, seed=3, out_dir=tmp_path, progress=False)
     assert sorted(result.records) == list(range(6))
     assert all(r["status"] == "ok" for r in result.records.values())
+    # the throughput the command prints: this run's samples, wall time and workers
+    assert result.workers == 2 and sorted(result.computed) == list(range(6))
+    assert 0 < result.wall < 120
+    assert result.throughput().startswith(f"6 samples in {result.wall:.1f} s on 2 workers: {6 / result.wall:.1f} a second, "
+                                          f"{3 / result.wall:.1f} per worker")
     worst = result.worst["pos"]
     assert worst["result"]["admissible"]
     assert worst["result"]["e_pos"] == max(r["result"]["e_pos"] for r in result.records.values()
@@ -127,6 +132,7 @@ def test_interrupted_study_resumes_from_its_saved_samples(client, tmp_path):
         f.write(b'{"id": 99, "stat')
     result = montecarlo.run_montecarlo(client, CONFIG, RANGES, n, seed=7, out_dir=tmp_path, progress=False)
     assert sorted(result.computed) == sorted(set(range(n)) - set(first))  # nothing saved was recomputed
+    assert result.throughput().startswith(f"{n - stop_after} samples in ")  # this run's, not the loaded ones
     assert path.read_bytes().startswith(before)
     ids = [r["id"] for r in JsonLines(path)]
     assert sorted(ids) == list(range(n))

@@ -183,7 +183,7 @@ def _montecarlo(args, config, client) -> int:
         return _error(str(exc))
     counts = result.counts()
     print(f"samples: {counts} ({len(result.computed)} computed now, "
-          f"{counts['total'] - len(result.computed)} loaded from {result.samples_file})")
+          f"{counts['total'] - len(result.computed)} loaded from {result.samples_file})\n  {result.throughput()}")
     csv_path, md_path = montecarlo.write_tables(result, args.out)
     print(md_path.read_text())
     code = 0

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import json
 import math
+import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -68,12 +69,25 @@ class MonteCarloResult:
         Ids computed by this run (not loaded from the file).
     worst
         For each key of :data:`WORST`, the record of the worst admissible sample (absent if none).
+    wall, workers
+        Wall time [s] this run took to compute :attr:`computed` (from the first task's submission to
+        the last record), and the cluster's workers when it started.
     """
 
     records: dict[int, dict[str, Any]]
     computed: list[int]
     samples_file: Path
     worst: dict[str, dict[str, Any]] = field(default_factory=dict)
+    wall: float = 0.0
+    workers: int = 0
+
+    def throughput(self) -> str:
+        """``"1000 samples in 10.4 s on 2 workers: 96.2 a second, 48.1 per worker"`` (this run's)."""
+        if not self.computed or self.wall <= 0:
+            return "no sample computed in this run"
+        rate = len(self.computed) / self.wall
+        return (f"{len(self.computed)} samples in {self.wall:.1f} s on {self.workers} worker"
+                f"{'s' if self.workers != 1 else ''}: {rate:.1f} a second, {rate / max(1, self.workers):.1f} per worker")
 
     def counts(self) -> dict[str, int]:
         """Samples by outcome."""
@@ -204,7 +218,9 @@ def run_montecarlo(client, config: core.StudyConfig, ranges: Mapping[str, tuple[
     records = read_samples(store)
     todo = [i for i in range(samples) if i not in records or (retry_failed and records[i]["status"] == "failed")]
     runner = TaskRunner(client, retries=retries, progress=progress, desc="montecarlo", total=len(todo))
-    size = batch_size(len(todo), len(client.scheduler_info()["workers"]))
+    workers = len(client.scheduler_info()["workers"])
+    size = batch_size(len(todo), workers)
+    start_time = time.perf_counter()
     for start in range(0, len(todo), size):
         ids = todo[start:start + size]
         batch = [sample_deltas(ranges, seed, i) for i in ids]
@@ -223,8 +239,9 @@ def run_montecarlo(client, config: core.StudyConfig, ranges: Mapping[str, tuple[
             computed.append(i)
             if on_record is not None:
                 on_record(record)
+    wall = time.perf_counter() - start_time
     wanted = {i: records[i] for i in range(samples) if i in records}
-    return MonteCarloResult(wanted, computed, store.path, worst_cases(wanted))
+    return MonteCarloResult(wanted, computed, store.path, worst_cases(wanted), wall, workers)
 
 
 def read_samples(store: JsonLines) -> dict[int, dict[str, Any]]:
