@@ -65,7 +65,7 @@ DEFAULT_POLES: tuple[float, float, float, float] = (-1.0, -1.5, -2.0, -2.5)
 
 #: Default integral pole [1/s] (integral action, beyond the paper): real, slower than every default
 #: pole (the integral mode is the last to settle) and fast enough that Sim 1 with the plant's m_b
-#: 10 % off ends within 1e-5 of the target after 40 s (tests/test_integral_action.py).
+#: 10 % off ends within 1e-5 of the target after 40 s (tests/model/test_integral_action.py).
 DEFAULT_INTEGRAL_POLE = -0.5
 
 

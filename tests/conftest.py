@@ -39,7 +39,7 @@ def pytest_unconfigure(config: pytest.Config) -> None:
     this the exit status of a green run would be 134 at random. What is skipped is only the
     freeing of this process's memory and its atexit handlers (the removal of extracted FMUs in
     /tmp). The native FMUs' own exit is tested in a child process
-    (tests/test_native_fmus.py::test_a_process_using_every_native_fmu_exits_cleanly).
+    (tests/fmus/test_native_fmus.py::test_a_process_using_every_native_fmu_exits_cleanly).
     """
     if _exit_status:
         sys.stdout.flush()

@@ -1,4 +1,4 @@
-"""Helpers of the FMU tests (tests/test_fmu_*.py): load the built FMUs with FMPy, by name.
+"""Helpers of the FMU tests (tests/fmus/, tests/master/): load the built FMUs with FMPy, by name.
 
 Nothing here imports the build (``fmu_src``): the FMUs are loaded from ``dist/`` as any host
 would. If ``dist/`` lacks an FMU, they are built once in a separate process. Every PythonFMU

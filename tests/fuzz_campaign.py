@@ -1,4 +1,4 @@
-"""The FMI fuzz campaign of tests/test_fuzz.py (issue 15), run in a child process per FMU set so
+"""The FMI fuzz campaign of tests/fmus/test_fuzz.py (issue 15), run in a child process per FMU set so
 that a crash is a failed test, not a dead pytest: ``python tests/fuzz_campaign.py SET SEED RUNS``.
 
 Every FMU of the set gets RUNS random sequences of FMI calls: life-cycle calls in any order,

@@ -6,7 +6,7 @@ code when the page is generated: the cheap ones computed then (the structural an
 dynamics, continuous closed loops; a few seconds in all), the robustness studies read from the
 result files the studies wrote into ``docs/results/`` (:data:`STUDIES` gives the command that
 regenerates each). ``omnimav docs`` writes the page, ``omnimav docs --check`` (and
-``tests/test_docs.py``) fails when the committed page and the code disagree.
+``tests/commands/test_docs.py``) fails when the committed page and the code disagree.
 """
 from __future__ import annotations
 

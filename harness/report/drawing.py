@@ -3,7 +3,7 @@
 Run ``python -m harness.report.drawing [OUT.png]`` (or ``omnimav docs``) to draw it. The vehicle is drawn
 by :mod:`omnimav_fmu.geometry`, the same helper the animation uses, so the
 picture is the model's own geometry at an example configuration, not a sketch. ``omnimav docs``
-regenerates the PNG; ``tests/test_docs.py`` regenerates it and compares it with the committed
+regenerates the PNG; ``tests/commands/test_docs.py`` regenerates it and compares it with the committed
 one pixel by pixel.
 """
 from __future__ import annotations

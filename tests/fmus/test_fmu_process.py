@@ -38,7 +38,7 @@ print(json.dumps(out))
 def test_all_fmus_and_two_instances_in_one_process():
     for name in FMU_NAMES:
         fmu_path(name)
-    tests = str(Path(__file__).resolve().parent)
+    tests = str(Path(__file__).resolve().parents[1])
     result = subprocess.run([sys.executable, "-c", SCRIPT.format(tests=tests)], capture_output=True, text=True,
                             timeout=300)
     assert result.returncode == 0, result.stderr[-3000:]

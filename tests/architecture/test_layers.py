@@ -11,7 +11,8 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
+from fmu_support import ROOT
+
 PACKAGES = ("omnimav_fmu", "fmu_src", "harness")
 
 #: The layers, lowest first, and what each may import besides itself (a layer, or one module): the

@@ -14,7 +14,6 @@ import json
 import math
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -26,9 +25,8 @@ from omnimav_fmu.config import SCALAR_PARAMETERS
 from omnimav_fmu.controller import FeedbackLinearizingController
 from omnimav_fmu.integrate import advance
 
-from fmu_support import Instance, status_of
+from fmu_support import ROOT, Instance, status_of
 
-ROOT = Path(__file__).resolve().parents[1]
 
 FAST = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 FMU = settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])

@@ -30,7 +30,8 @@ from omnimav_fmu.closed_loop import simulate_sampled
 from omnimav_fmu.controller import FeedbackLinearizingController
 from omnimav_fmu.reference import Reference
 
-ROOT = Path(__file__).resolve().parents[1]
+from fmu_support import ROOT
+
 SSP = ROOT / "dist" / "ClosedLoop.ssp"
 STOP = ("controller.singular",)
 #: A set-point 50 m below, straight down: the controller cuts the thrust, u_Ns goes through 0.

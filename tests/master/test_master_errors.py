@@ -18,7 +18,7 @@ from harness.cosim.results import read_csv
 from harness.cosim.ssp import read_ssp
 from harness.systems.ssp_build import CLOSED_LOOPS, build
 
-DIST = Path(__file__).resolve().parents[1] / "dist"
+from fmu_support import DIST
 
 
 @pytest.fixture(scope="module")

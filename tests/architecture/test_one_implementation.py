@@ -25,7 +25,8 @@ from omnimav_fmu.kernels.compiled import load_library
 from omnimav_fmu.params import VehicleParams
 from omnimav_fmu.sampled import sampled_plant
 
-ROOT = Path(__file__).resolve().parents[1]
+from fmu_support import ROOT
+
 HAND_WRITTEN_C = sorted([*(ROOT / "omnimav_fmu" / "kernels" / "c").glob("*.[ch]"), *(ROOT / "fmu_src" / "native").glob("*.[ch]")])
 
 #: Numbers too common to tell a copy (0.5 h^2, unit vectors, halves of a sum).

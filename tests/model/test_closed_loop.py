@@ -16,7 +16,7 @@ from omnimav_fmu.params import VehicleParams
 from omnimav_fmu.scenarios import Scenario, scenarios
 from omnimav_fmu.vehicle import Vehicle
 
-_spec = importlib.util.spec_from_file_location("sampled_order", Path(__file__).parents[1] / "benchmarks" / "sampled_order.py")
+_spec = importlib.util.spec_from_file_location("sampled_order", Path(__file__).parents[2] / "benchmarks" / "sampled_order.py")
 sampled_order = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(sampled_order)
 

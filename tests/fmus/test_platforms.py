@@ -38,7 +38,8 @@ from harness.cosim.master import run
 from harness.cosim.options import RunOptions
 from harness.cosim.results import Result, read_csv
 
-ROOT = Path(__file__).resolve().parents[1]
+from fmu_support import ROOT
+
 DIST = ROOT / "dist"
 SSP = DIST / "ClosedLoopNative.ssp"
 #: Sim 1, all 20 s, with a 10 ms step (qemu runs the aarch64 host some 30 times slower).

@@ -27,7 +27,6 @@ from omnimav_fmu.controller import (
     design_gains,
     gains_from_poles,
 )
-from omnimav_fmu.params import VehicleParams
 from omnimav_fmu.reference import Reference
 from omnimav_fmu.vehicle import Vehicle
 
@@ -37,7 +36,7 @@ LOOPS = ("ClosedLoop", "ClosedLoopNative", "ClosedLoopServo", "ClosedLoopServoNa
 TARGET = (10.0, 8.0, math.pi / 3)
 #: Final values of every plant and controller output of a short Sim 1 (m_b 6 % off), recorded with
 #: the FMUs built before integral action (the file says how), as float.hex.
-GOLDEN = Path(__file__).parent / "data" / "paper_law_sim1.json"
+GOLDEN = Path(__file__).parents[1] / "data" / "paper_law_sim1.json"
 ON = {"controller.integral_action": True}
 
 

@@ -1,6 +1,6 @@
 """Gauss–Seidel and Jacobi converge to the continuous-time closed loop, first order in the step.
 
-Measured (``pytest -s tests/test_master_convergence.py`` prints the table): error = max over
+Measured (``pytest -s tests/master/test_master_convergence.py`` prints the table): error = max over
 t in [0, 10 s] (every 0.04 s) of |pose_master - pose_continuous|, h = 0.04, 0.02, 0.01 s.
 """
 from __future__ import annotations
@@ -18,7 +18,8 @@ from omnimav_fmu import Vehicle
 from omnimav_fmu.closed_loop import simulate_continuous
 from omnimav_fmu.controller import FeedbackLinearizingController
 
-DIST = Path(__file__).resolve().parents[1] / "dist"
+from fmu_support import DIST
+
 HORIZON = 10.0
 SAMPLE = 0.04
 STEPS = (0.04, 0.02, 0.01)

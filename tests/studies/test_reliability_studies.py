@@ -13,7 +13,8 @@ from pathlib import Path
 
 from omnimav_fmu.params import PERTURBABLE
 
-ROOT = Path(__file__).resolve().parents[1]
+from fmu_support import ROOT
+
 SAMPLES = 10
 
 

@@ -15,7 +15,8 @@ import pytest
 from harness.cosim.results import read_csv
 from harness.report.background_plots import draw_detached, error_file, figure_files, run_figures, wait_for_figures
 
-ROOT = Path(__file__).resolve().parents[1]
+from fmu_support import ROOT
+
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
 

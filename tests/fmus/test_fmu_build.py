@@ -10,8 +10,6 @@ from fmpy import read_model_description
 
 from fmu_support import FMU_NAMES, fmu_path
 
-ROOT = Path(__file__).resolve().parents[1]
-
 
 @pytest.mark.parametrize("name", FMU_NAMES)
 def test_fmpy_validate_passes(name):

@@ -15,7 +15,8 @@ from omnimav_fmu import ModelConfig, Vehicle
 from omnimav_fmu.closed_loop import simulate_sampled
 from omnimav_fmu.controller import FeedbackLinearizingController
 
-DIST = Path(__file__).resolve().parents[1] / "dist"
+from fmu_support import DIST
+
 STEP = 0.01
 INPUTS = ("controller.f[1]", "controller.u_Ns", "controller.u_Nd")
 

@@ -25,7 +25,8 @@ from harness.cosim.master import PreparedSystem, Session, load_system, run, run_
 from harness.cosim.options import RunOptions
 from harness.systems.scenarios import SCENARIO_NAMES
 
-DIST = Path(__file__).resolve().parents[1] / "dist"
+from fmu_support import DIST
+
 #: (option, FMU set) -> SSP.
 LOOPS = {("coupled", "native"): "ClosedLoopNative.ssp", ("servo", "native"): "ClosedLoopServoNative.ssp",
          ("coupled", "native-fmi3"): "fmi3/ClosedLoopNative.ssp", ("servo", "native-fmi3"): "fmi3/ClosedLoopServoNative.ssp",

@@ -13,7 +13,8 @@ from harness.cosim.options import MAX_STEPS
 from harness.cosim.ssp import write_ssp
 from harness.systems.ssp_build import CLOSED_LOOPS, closed_loop_connections, closed_loop_values
 
-ROOT = Path(__file__).resolve().parents[1]
+from fmu_support import ROOT
+
 SSP = ROOT / "dist" / "ClosedLoopNative.ssp"
 
 

@@ -1,7 +1,6 @@
 """Run options: validation, the communication grid, output intervals."""
 from __future__ import annotations
 
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -10,7 +9,7 @@ from harness.cosim.master import run
 from harness.cosim.options import RunOptions
 from harness.systems.ssp_build import CLOSED_LOOPS, build
 
-DIST = Path(__file__).resolve().parents[1] / "dist"
+from fmu_support import DIST
 
 
 @pytest.mark.parametrize("kwargs, word", [

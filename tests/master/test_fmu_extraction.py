@@ -11,7 +11,7 @@ import pytest
 
 from harness.cosim import extraction
 
-DIST = Path(__file__).resolve().parents[1] / "dist"
+from fmu_support import DIST
 
 
 def _files(directory: str) -> set[str]:

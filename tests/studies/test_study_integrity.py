@@ -18,7 +18,7 @@ from harness.robustness.lock import FolderBusy, study_lock
 from harness.robustness.montecarlo import read_samples
 from harness.robustness.store import DamagedStore, JsonLines
 
-ROOT = Path(__file__).resolve().parents[1]
+from fmu_support import ROOT
 
 
 def _strict(text: str):
