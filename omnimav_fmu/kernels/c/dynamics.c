@@ -106,25 +106,38 @@ int rk4_advance(const double *x0, const double *u, const double *d, double h, in
     return 0;
 }
 
-/* q'', q''', q'''' for input jets (u, u', u'') given a factored M (see Vehicle.derivative_jets). */
-static void jets_factored(const double *q, const double *qd, const double *u, const double *ud, const double *udd,
-                          const double *p, const double *M, const factor_t *F, double *out)
+/* The jets below q'''': q'', q''' and the first jet kernel's terms, which q'''' needs too. They
+ * depend on (u, u') only, not on u''. */
+typedef struct {
+    double qdd[NQ], qddd[NQ];
+    double j1[NQ * NQ + NQ]; /* k_jets1: the matrix (NQ x NQ, row-major) and the vector terms */
+} lower_jets_t;
+
+/* q'' and q''' for input jets (u, u') given a factored M (see Vehicle.derivative_jets). */
+static void jets_lower(const double *q, const double *qd, const double *u, const double *ud, const double *p,
+                       const double *M, const factor_t *F, lower_jets_t *L)
 {
-    double r[NQ], j1[NQ * NQ + NQ], j2[NQ * NQ + NQ], rhs[NQ];
-    double *qdd = out, *qddd = out + NQ, *qdddd = out + 2 * NQ;
+    double r[NQ], rhs[NQ];
     k_rhs(q, qd, u, p, r);
-    fsolve(F, M, r, u[NU - 1], qdd);
-    k_jets1(q, qd, qdd, u, ud, p, j1);
+    fsolve(F, M, r, u[NU - 1], L->qdd);
+    k_jets1(q, qd, L->qdd, u, ud, p, L->j1);
     for (int i = 0; i < NQ; ++i) {
-        double s = j1[NQ * NQ + i];
-        for (int j = 0; j < NQ; ++j) s -= j1[i * NQ + j] * qdd[j];
+        double s = L->j1[NQ * NQ + i];
+        for (int j = 0; j < NQ; ++j) s -= L->j1[i * NQ + j] * L->qdd[j];
         rhs[i] = s;
     }
-    fsolve(F, M, rhs, ud[NU - 1], qddd);
-    k_jets2(q, qd, qdd, qddd, u, ud, udd, p, j2);
+    fsolve(F, M, rhs, ud[NU - 1], L->qddd);
+}
+
+/* q'''' for input jets (u, u', u'') given L = jets_lower(u, u'). */
+static void jets_top(const double *q, const double *qd, const double *u, const double *ud, const double *udd,
+                     const double *p, const double *M, const factor_t *F, const lower_jets_t *L, double *qdddd)
+{
+    double j2[NQ * NQ + NQ], rhs[NQ];
+    k_jets2(q, qd, L->qdd, L->qddd, u, ud, udd, p, j2);
     for (int i = 0; i < NQ; ++i) {
         double s = j2[NQ * NQ + i];
-        for (int j = 0; j < NQ; ++j) s -= 2.0 * j1[i * NQ + j] * qddd[j] + j2[i * NQ + j] * qdd[j];
+        for (int j = 0; j < NQ; ++j) s -= 2.0 * L->j1[i * NQ + j] * L->qddd[j] + j2[i * NQ + j] * L->qdd[j];
         rhs[i] = s;
     }
     fsolve(F, M, rhs, udd[NU - 1], qdddd);
@@ -135,44 +148,51 @@ int derivative_jets(const double *q, const double *qd, const double *u, const do
 {
     double M[NQ * NQ];
     factor_t F;
+    lower_jets_t L;
     k_mass_matrix(q, p, M);
     if (factor(M, &F)) return -1;
-    jets_factored(q, qd, u, ud, udd, p, M, &F, out);
+    jets_lower(q, qd, u, ud, p, M, &F, &L);
+    memcpy(out, L.qdd, NQ * sizeof(double));
+    memcpy(out + NQ, L.qddd, NQ * sizeof(double));
+    jets_top(q, qd, u, ud, udd, p, M, &F, &L, out + 2 * NQ);
     return 0;
 }
 
 #if EXTENDED
-/* Extended-system output derivatives (extension.output_derivatives) with M already factored. */
-static void ext_derivs(const double *x, const double *z, const double *w, const double *p,
-                       const double *M, const factor_t *F, double *y)
-{
-    double u[3] = {z[0], z[1], w[2]}, ud[3] = {z[2], z[3], 0.0}, udd[3] = {w[0], w[1], 0.0};
-    double jets[3 * NQ];
-    jets_factored(x, x + NQ, u, ud, udd, p, M, F, jets);
-    for (int i = 0; i < 3; ++i) {
-        y[i] = x[NQ + i];
-        y[3 + i] = jets[i];
-        y[6 + i] = jets[NQ + i];
-        y[9 + i] = jets[2 * NQ + i];
-    }
-}
-
 /* Drift and decoupling matrix of the extended system (extension.input_coefficients):
- * out = y^(1..4) at w = 0 (4 x 3, row-major) followed by D (3 x 3, row-major). */
+ * out = y^(1..4) at w = 0 (4 x 3, row-major) followed by D (3 x 3, row-major).
+ *
+ * The extended system's input jets are u = (z_1, z_2, w_3), u' = (z_3, z_4, 0) and
+ * u'' = (w_1, w_2, 0), and y'''' is affine in w: D's column j is y''''(e_j) - y''''(0). w_1 and
+ * w_2 enter through u'' alone, so their columns reuse the drift's q'' and q''' (the same
+ * numbers, not computed again); w_3 changes u and every jet. */
 int extended_coefficients(const double *x, const double *z, const double *p, double *out)
 {
-    double M[NQ * NQ], col[12];
-    double zero[3] = {0.0, 0.0, 0.0};
+    double M[NQ * NQ], qdddd[NQ];
+    const double *q = x, *qd = x + NQ;
+    double u[3] = {z[0], z[1], 0.0}, ud[3] = {z[2], z[3], 0.0}, udd[3] = {0.0, 0.0, 0.0};
     factor_t F;
-    k_mass_matrix(x, p, M);
+    lower_jets_t drift, with_w3;
+    k_mass_matrix(q, p, M);
     if (factor(M, &F)) return -1;
-    ext_derivs(x, z, zero, p, M, &F, out);
-    for (int j = 0; j < 3; ++j) {
-        double e[3] = {0.0, 0.0, 0.0};
-        e[j] = 1.0;
-        ext_derivs(x, z, e, p, M, &F, col);
-        for (int i = 0; i < 3; ++i) out[12 + i * 3 + j] = col[9 + i] - out[9 + i];
+    jets_lower(q, qd, u, ud, p, M, &F, &drift);
+    jets_top(q, qd, u, ud, udd, p, M, &F, &drift, qdddd);
+    for (int i = 0; i < 3; ++i) {
+        out[i] = qd[i];
+        out[3 + i] = drift.qdd[i];
+        out[6 + i] = drift.qddd[i];
+        out[9 + i] = qdddd[i];
     }
+    for (int j = 0; j < 2; ++j) {
+        udd[j] = 1.0;
+        jets_top(q, qd, u, ud, udd, p, M, &F, &drift, qdddd);
+        udd[j] = 0.0;
+        for (int i = 0; i < 3; ++i) out[12 + i * 3 + j] = qdddd[i] - out[9 + i];
+    }
+    u[2] = 1.0;
+    jets_lower(q, qd, u, ud, p, M, &F, &with_w3);
+    jets_top(q, qd, u, ud, udd, p, M, &F, &with_w3, qdddd);
+    for (int i = 0; i < 3; ++i) out[12 + i * 3 + 2] = qdddd[i] - out[9 + i];
     return 0;
 }
 #endif
