@@ -7,7 +7,8 @@ The C host is the anchor: a C program that loads the native FMUs' shared librari
 least a host can do. For each case it prints the wall time of
 
 * the C host, the whole process (loading, instantiating, initialising, stepping, and writing the
-  CSV of every communication point, which it always does);
+  CSV of every communication point), and the same without the CSV (``OUT`` ``-``: the stepping
+  alone, like for like with the master's run without ``to_csv``);
 * ``harness.cosim.master.run`` with the compiled loop (``RunOptions.loop="compiled"``), the whole call
   (reading the SSP and the model descriptions, instantiating, initialising, stepping, recording;
   no CSV), and the same followed by ``Result.to_csv`` (what the C host's figure includes);
@@ -51,7 +52,7 @@ CASES: dict[str, tuple[RunOptions, float]] = {
     "probe: circle, h = 10 ms, 3 laps": (RunOptions(stop_time=3 * 4 * 3.141592653589793, step_size=1e-2,
                                                      parameter_set="circle"), 3.77),
 }
-WAYS = ("C host", "master, compiled loop", "master, compiled loop + CSV", "master, Python loop")
+WAYS = ("C host", "C host, no CSV", "master, compiled loop", "master, compiled loop + CSV", "master, Python loop")
 
 
 def binaries(work: Path) -> list[Path]:
@@ -68,9 +69,10 @@ def timed(way: str, options: RunOptions, host: Path, plan: Path, libs: list[Path
     """Wall and CPU time [s] of one run of ``options`` the ``way`` named (CPU: user + system, of the
     host's process or of this one; less sensitive than the wall time to other processes on the cores)."""
     start, cpu = time.perf_counter(), _cpu()
-    if way == "C host":
-        subprocess.run([str(host), "run", str(plan), repr(options.step_size), repr(options.stop_time),
-                        str(work / "host.csv"), *map(str, libs)], check=True, capture_output=True)
+    if way.startswith("C host"):
+        out = "-" if way.endswith("no CSV") else str(work / "host.csv")
+        subprocess.run([str(host), "run", str(plan), repr(options.step_size), repr(options.stop_time), out,
+                        *map(str, libs)], check=True, capture_output=True)
     else:
         loop = "python" if way.endswith("Python loop") else "compiled"
         result = run(SSP, replace(options, loop=loop))
