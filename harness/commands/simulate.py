@@ -26,7 +26,7 @@ from pathlib import Path
 
 from omnimav_fmu import names
 
-from ..cosim.options import METHODS, RunOptions
+from ..cosim.options import LOOPS, METHODS, RunOptions
 from ..systems.scenarios import SCENARIO_NAMES, TRACKING
 
 # FMPy, lxml and the master are imported by run, after the arguments are parsed
@@ -55,6 +55,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--stop", type=float, default=None, help="stop time [s] (default: the scenario's)")
     p.add_argument("--out", type=Path, default=Path("results"), help="output directory (default: results/)")
     p.add_argument("--method", choices=METHODS, default="gauss-seidel", help="master algorithm (default: gauss-seidel)")
+    p.add_argument("--loop", choices=LOOPS, default="auto",
+                   help="who steps the FMUs: compiled (a C loop), python (the Python loop, the oracle: the same "
+                        "results bit for bit), auto (compiled where a C compiler works; default)")
     p.add_argument("--set", dest="assignments", action="append", default=[], metavar="COMPONENT.NAME=VALUE",
                    help="set a parameter or start value, e.g. plant.m_b=5.2 (repeatable)")
     p.add_argument("--ssp", type=Path, default=None, help=f"SSP file to run (default: {DEFAULT_SSP.relative_to(DEFAULT_SSP.parents[1])})")
@@ -112,7 +115,8 @@ def run(args: argparse.Namespace) -> int:
         return _error(f"--out {out_dir} is a file, not a folder")
     try:
         stop_when = (STOP_WHEN,) if not args.through_singular and STOP_WHEN.split(".")[0] in system.components else ()
-        options = RunOptions(stop_time=stop, step_size=step, method=args.method, parameter_set=parameter_set,
+        options = RunOptions(stop_time=stop, step_size=step, method=args.method, loop=args.loop,
+                             parameter_set=parameter_set,
                              parameters=overrides, output_interval=args.output_interval, stop_when=stop_when)
         # a bar only on a terminal: in a log its last state would run into the summary
         progress = not args.quiet and sys.stderr.isatty() and options.n_steps >= PROGRESS_MIN_STEPS

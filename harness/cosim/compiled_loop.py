@@ -32,6 +32,7 @@ import os
 import tempfile
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import ClassVar
 
 import numpy as np
 
@@ -184,6 +185,8 @@ class CompiledLoop:
     RuntimeError
         If the library is not available (see :func:`available`).
     """
+
+    NAME: ClassVar[str] = "compiled"
 
     def __init__(self, plan: ExchangePlan, instances: Sequence[FmuInstance],
                  drive: Sequence[tuple[Port, Sequence[Callable[[float], float]]]],

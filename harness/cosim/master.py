@@ -236,7 +236,8 @@ def run_prepared(prepared: PreparedSystem, instances: Mapping[str, FmuInstance] 
     wall = _time.perf_counter() - start
     t = float(times[loop.k]) if loop is not None else opts.start_time
     result = recorder.result(ok=ok, message=message, wall_time=wall, method=opts.method, step_size=opts.step_size,
-                             info={"stop_time": opts.stop_time, "failed_at": None if ok else t})
+                             info={"stop_time": opts.stop_time, "failed_at": None if ok else t,
+                                   "loop": loop.NAME if loop is not None else None})
     if opts.result_file is not None:
         result.to_csv(opts.result_file)
     return result

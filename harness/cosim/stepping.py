@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Callable, Sequence
+from typing import ClassVar
 
 import numpy as np
 
@@ -23,6 +24,8 @@ log = logging.getLogger("harness.cosim.master")
 
 class PythonLoop:
     """The communication points of one run, stepped in Python.
+
+    :attr:`NAME` (``"python"``) is what ``Result.info["loop"]`` records.
 
     Parameters
     ----------
@@ -49,6 +52,8 @@ class PythonLoop:
     done
         True once the run ended.
     """
+
+    NAME: ClassVar[str] = "python"
 
     def __init__(self, plan: ExchangePlan, instances: Sequence[FmuInstance],
                  drive: Sequence[tuple[Port, Sequence[Callable[[float], float]]]],

@@ -42,6 +42,8 @@ class Summary:
         Speed of the run.
     ok, message
         How the run ended.
+    loop
+        The stepping loop that ran (``Result.info["loop"]``: "compiled" or "python"; "" if none).
     """
 
     final_error: tuple[float, float, float]
@@ -55,6 +57,7 @@ class Summary:
     real_time_factor: float
     ok: bool
     message: str
+    loop: str = ""
 
 
 def pose_errors(result: Result) -> np.ndarray:
@@ -87,7 +90,7 @@ def summarize(result: Result) -> Summary:
     if len(result.time) == 0:
         nan3 = (math.nan,) * 3
         return Summary(nan3, nan3, math.nan, math.nan, math.nan, {}, result.wall_time, 0.0, 0.0,
-                       result.ok, result.message)
+                       result.ok, result.message, result.info.get("loop") or "")
     e = pose_errors(result)
     t = result.time
     settle = max(settling_time(t, e[:, i]) for i in range(3))
@@ -106,6 +109,7 @@ def summarize(result: Result) -> Summary:
         real_time_factor=result.real_time_factor,
         ok=result.ok,
         message=result.message,
+        loop=result.info.get("loop") or "",
     )
 
 
@@ -129,8 +133,9 @@ def format_summary(s: Summary, title: str = "") -> str:
     for name, (lo, hi) in s.input_ranges.items():
         if name not in THRUSTS:
             lines.append(f"  {name:<19} {lo:.4g} .. {hi:.4g}")
+    stepped = f", {s.loop} loop" if s.loop else ""
     lines.append(f"  wall time           {s.wall_time:.2f} s for {s.simulated_time:.3g} s simulated "
-                 f"(real-time factor {s.real_time_factor:.2f})")
+                 f"(real-time factor {s.real_time_factor:.2f}{stepped})")
     if not s.ok:
         lines.append(f"  FAILED: {s.message}")
     return "\n".join(lines)

@@ -85,6 +85,23 @@ def test_sim1_figures(sim1) -> None:
     assert not (out / "sim1_path.png").exists()  # no path figure for a set-point
 
 
+def test_sim1_summary_names_the_compiled_loop(sim1) -> None:
+    done, _ = sim1
+    assert "compiled loop)" in done.stdout  # a machine with a C compiler steps in C by default
+
+
+@pytest.mark.parametrize("method", ["gauss-seidel", "jacobi"])
+def test_loop_option_gives_the_same_csv_bit_for_bit(tmp_path: Path, method: str) -> None:
+    csv = {}
+    for loop in ("python", "compiled"):
+        done = omnimav("simulate", "circle-attitude", "--loop", loop, "--method", method, "--step", "0.01",
+                       "--stop", "4", "--set", "plant.m_b=5.1", "--no-plots", "--out", str(tmp_path / loop))
+        assert done.returncode == 0, done.stderr
+        assert f"{loop} loop)" in done.stdout
+        csv[loop] = (tmp_path / loop / "circle-attitude.csv").read_bytes()
+    assert csv["python"] == csv["compiled"] and len(csv["python"]) > 10_000
+
+
 def test_circle_with_jacobi_set_and_ssp(tmp_path: Path) -> None:
     done = omnimav("simulate", "circle", "--method", "jacobi", "--step", "0.02", "--stop", "6",
                    "--ssp", str(ROOT / "dist" / "ClosedLoopServo.ssp"), "--set", "plant.m_b=5.1",

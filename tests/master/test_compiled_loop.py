@@ -46,6 +46,8 @@ def _both(session_or_ssp, options: RunOptions, inputs=None):
 
 
 def _identical(a, b) -> None:
+    """``a`` from the Python loop and ``b`` from the compiled loop: the same result, bit for bit."""
+    assert (a.info.pop("loop"), b.info.pop("loop")) == ("python", "compiled")  # each ran the loop asked for
     assert a.columns == b.columns
     assert (a.ok, a.message, a.info, a.method, a.step_size) == (b.ok, b.message, b.info, b.method, b.step_size)
     assert a.values.shape == b.values.shape and len(a.time) > 1
