@@ -291,3 +291,22 @@ def test_a_failing_sample_in_a_batch_leaves_the_others():
     assert out[1][1].startswith("ValueError: not perturbable: g")
     assert out[0][0]["admissible"] and out[2][0] == core.simulate(CONFIG) | {"wall_time": out[2][0]["wall_time"]}
     assert montecarlo.batch_size(1000, 2) == montecarlo.BATCH_MAX and montecarlo.batch_size(10, 2) == 1
+
+
+def test_the_cluster_runs_with_the_study_config(client):
+    """The workers run without the profiler and with the slower wake-ups of cluster.CLUSTER_CONFIG
+    (what the study's throughput was measured with), and so does the scheduler's event loop tick."""
+    import dask
+
+    from harness.robustness.cluster import CLUSTER_CONFIG
+
+    def config():
+        return {key: dask.config.get(key) for key in CLUSTER_CONFIG}
+
+    def tick_ms(dask_worker=None, dask_scheduler=None):
+        return (dask_worker or dask_scheduler).periodic_callbacks["tick"].callback_time
+
+    per_worker = client.run(config)
+    assert len(per_worker) == 2 and all(values == CLUSTER_CONFIG for values in per_worker.values())
+    assert set(client.run(tick_ms).values()) == {500}
+    assert client.run_on_scheduler(tick_ms) == 500  # 20 ms is Dask's default
