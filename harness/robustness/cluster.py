@@ -97,9 +97,13 @@ def open_client(workers: int | None = None, scheduler: str | None = None, ssp: s
         client = Client(scheduler)
     else:
         n = workers if workers is not None else default_workers()
-        with dask.config.set(CLUSTER_CONFIG):  # the nannies hand this config to their workers
+        # set while the scheduler and the nannies start (they read it then); and handed to every
+        # nanny as its workers' config (``config=``), so that a worker it restarts has it too: the
+        # nannies' own copy of the global config is undone with the context (measured: a restarted
+        # worker ran with Dask's defaults, its profiler on)
+        with dask.config.set(CLUSTER_CONFIG):
             cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
-                                   silence_logs=logging.WARNING if quiet else logging.INFO)
+                                   silence_logs=logging.WARNING if quiet else logging.INFO, config=CLUSTER_CONFIG)
         client = Client(cluster)
     try:
         if ssp is not None:

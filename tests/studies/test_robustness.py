@@ -295,7 +295,8 @@ def test_a_failing_sample_in_a_batch_leaves_the_others():
 
 def test_the_cluster_runs_with_the_study_config(client):
     """The workers run without the profiler and with the slower wake-ups of cluster.CLUSTER_CONFIG
-    (what the study's throughput was measured with), and so does the scheduler's event loop tick."""
+    (what the study's throughput was measured with), and so does the scheduler's event loop tick;
+    after the module's killed-worker test, the worker its nanny restarted too."""
     import dask
 
     from harness.robustness.cluster import CLUSTER_CONFIG
