@@ -41,7 +41,7 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from bench_c_host import binaries
+from bench_c_host import binaries, timed
 from c_host.build import build_host
 from c_host.plan import write_plan
 from harness.cosim.options import RunOptions
@@ -51,6 +51,9 @@ from harness.robustness.cluster import TaskRunner, open_client
 ROOT = Path(__file__).resolve().parents[1]
 #: The ranges the whole command's Monte Carlo draws from (the committed final-lap Table I).
 TABLE1 = ROOT / "docs" / "results" / "paper-law" / "table1.csv"
+
+#: Seed of the throughput batches' samples (Dask and plain processes draw the same ones).
+SEED = 11
 
 #: Ranges of the benchmark's samples (the order of the paper's: masses tight, the rest loose).
 RANGES = {"a": (-0.2, 0.2), "c": (-0.1, 1.0), "m_p": (-0.03, 0.03), "m_b": (-0.03, 0.03), "b_f": (-0.3, 0.3),
@@ -72,7 +75,7 @@ def cpu_seconds() -> float:
     return usage.ru_utime + usage.ru_stime
 
 
-def throughput(workers: int, batch: int, config: core.StudyConfig, seed: int = 11) -> dict:
+def throughput(workers: int, batch: int, config: core.StudyConfig, seed: int = SEED) -> dict:
     """Probes per second of ``batch`` samples on a fresh LocalCluster of ``workers`` processes, and
     the CPU time the workers and this process (client and scheduler) spent per probe."""
     with open_client(workers=workers, ssp=config.ssp) as client:
@@ -106,7 +109,7 @@ def _probe_share(config: core.StudyConfig, first: int, count: int, barrier) -> f
     barrier.wait()
     start = time.perf_counter()
     for i in range(first, first + count):
-        core.simulate(config, montecarlo.sample_deltas(RANGES, 11, i))
+        core.simulate(config, montecarlo.sample_deltas(RANGES, SEED, i))
     return time.perf_counter() - start
 
 
@@ -130,14 +133,7 @@ def c_host_floor(config: core.StudyConfig, repeat: int = 3) -> float:
         work = Path(tmp)
         host, libs = build_host(work / "host"), binaries(work)
         plan = write_plan(config.ssp, options, work / "probe.plan")
-        command = [str(host), "run", str(plan), repr(config.step), repr(config.stop_time), "-", *map(str, libs)]
-        cpu = []
-        for _ in range(repeat):
-            before = resource.getrusage(resource.RUSAGE_CHILDREN)
-            subprocess.run(command, check=True, capture_output=True)
-            after = resource.getrusage(resource.RUSAGE_CHILDREN)
-            cpu.append(after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime)
-        return min(cpu)
+        return min(timed("C host, no CSV", options, host, plan, libs, work)[1] for _ in range(repeat))
 
 
 def growth(sizes: list[int], config: core.StudyConfig, workers: int | None) -> list[dict]:

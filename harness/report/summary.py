@@ -87,10 +87,11 @@ def settling_time(t: np.ndarray, error: np.ndarray, fraction: float = SETTLING_F
 
 def summarize(result: Result) -> Summary:
     """The :class:`Summary` of a closed-loop result (nan figures when nothing was recorded)."""
+    loop = result.info.get("loop") or ""
     if len(result.time) == 0:
         nan3 = (math.nan,) * 3
         return Summary(nan3, nan3, math.nan, math.nan, math.nan, {}, result.wall_time, 0.0, 0.0,
-                       result.ok, result.message, result.info.get("loop") or "")
+                       result.ok, result.message, loop)
     e = pose_errors(result)
     t = result.time
     settle = max(settling_time(t, e[:, i]) for i in range(3))
@@ -109,7 +110,7 @@ def summarize(result: Result) -> Summary:
         real_time_factor=result.real_time_factor,
         ok=result.ok,
         message=result.message,
-        loop=result.info.get("loop") or "",
+        loop=loop,
     )
 
 
